@@ -1,0 +1,184 @@
+"""The constraint map f_C^T and membership of M_constr and M_stable.
+
+``f_C^T(q, R_local_body)`` gives the foot tips in the local frame L and the body's roll
+and pitch about L. L shares B's origin and heading, with its x-y plane parallel to the
+ground, so ``tips_in_local = R_local_body @ tips_in_body``. At run time R_local_body
+comes from the IMU; for planning it is predicted from the model (:mod:`hexrun.support`).
+
+T_constr = (outer cuboids D, Theta) and T_stable = (inner cuboids d, Theta); every
+cuboid is axis-aligned in L and centred on the leg's nominal tip position. A mode
+selects which constraints apply: ``tips``, ``orientation`` or ``both``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from hexrun.config import MODES
+from hexrun.errors import ConfigError
+from hexrun.model.kinematics import HexapodModel
+from hexrun.support import Support, SupportPredictor
+
+
+def rotation_local_body(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """R_local_body = Ry(pitch) Rx(roll): (n,) [rad] -> (n, 3, 3)."""
+    r, p = np.asarray(roll, dtype=float), np.asarray(pitch, dtype=float)
+    cr, sr, cp, sp = np.cos(r), np.sin(r), np.cos(p), np.sin(p)
+    R = np.empty((*r.shape, 3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cp, sp * sr, sp * cr
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = 0.0, cr, -sr
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sp, cp * sr, cp * cr
+    return R
+
+
+class TaskState(NamedTuple):
+    """f_C^T of a batch: what the constraints are evaluated on.
+
+    Attributes:
+        tips_in_local: (n, L, 3) [m].
+        roll, pitch: (n,) [rad].
+        support: the model's support prediction, or None when orientation was measured.
+    """
+
+    tips_in_local: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    support: Support | None
+
+
+class Violation(NamedTuple):
+    """How far a batch is outside a constraint set (0 inside).
+
+    Attributes:
+        tips: (n, L) distance of each tip from its cuboid [m].
+        angles: (n, 2) excess of |roll| and |pitch| over their limits [rad].
+        unsupported: (n,) the model predicts no resting support (planning only).
+    """
+
+    tips: np.ndarray
+    angles: np.ndarray
+    unsupported: np.ndarray
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Cuboids and orientation limits, in L (see module docstring).
+
+    Attributes:
+        centres_in_local: (L, 3) cuboid centres: the nominal tips [m].
+        outer_half: (3,) half edges D/2 of the M_constr cuboids [m].
+        inner_half: (3,) half edges d/2 of the M_stable cuboids [m].
+        roll_limit, pitch_limit: Theta [rad].
+        mode: "tips", "orientation" or "both".
+    """
+
+    centres_in_local: np.ndarray
+    outer_half: np.ndarray
+    inner_half: np.ndarray
+    roll_limit: float
+    pitch_limit: float
+    mode: str
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError("mode", self.mode, f"one of {', '.join(MODES)}")
+        c = np.asarray(self.centres_in_local, dtype=float)
+        if c.ndim != 2 or c.shape[1] != 3 or not np.all(np.isfinite(c)):
+            raise ConfigError("centres_in_local", c.shape, "a finite (L, 3) array")
+        for name in ("outer_half", "inner_half"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (3,) or not np.all(v > 0):
+                raise ConfigError(name, v.tolist(), "three positive half edges [m]")
+        if not np.all(np.asarray(self.inner_half) < np.asarray(self.outer_half)):
+            raise ConfigError("inner_half", list(self.inner_half), "smaller than outer_half")
+        if not (0 < self.roll_limit < np.pi / 2 and 0 < self.pitch_limit < np.pi / 2):
+            raise ConfigError("roll_limit/pitch_limit", (self.roll_limit, self.pitch_limit),
+                              "angles in (0, pi/2) [rad]")
+        for name in ("centres_in_local", "outer_half", "inner_half"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    def with_mode(self, mode: str) -> Constraints:
+        """The same constraints in another mode."""
+        return Constraints(self.centres_in_local, self.outer_half, self.inner_half,
+                           self.roll_limit, self.pitch_limit, mode)
+
+    def violation(self, state: TaskState, *, inner: bool) -> Violation:
+        """Per-leg and per-angle violation of T_stable (inner) or T_constr (outer)."""
+        half = self.inner_half if inner else self.outer_half
+        excess = np.abs(state.tips_in_local - self.centres_in_local) - half
+        tips = np.linalg.norm(np.maximum(excess, 0.0), axis=-1)
+        angles = np.stack(
+            [np.abs(state.roll) - self.roll_limit, np.abs(state.pitch) - self.pitch_limit], axis=-1
+        )
+        angles = np.maximum(angles, 0.0)
+        unsupported = (
+            ~state.support.stable if state.support is not None else np.zeros(len(tips), bool)
+        )
+        return Violation(tips, angles, unsupported)
+
+    def contains(self, state: TaskState, *, inner: bool) -> np.ndarray:
+        """(n,) membership of M_stable (inner) or M_constr (outer) under this mode."""
+        half = self.inner_half if inner else self.outer_half
+        ok = np.ones(state.roll.shape, dtype=bool)
+        if self.mode != "orientation":
+            ok &= np.all(np.abs(state.tips_in_local - self.centres_in_local) <= half, axis=(-1, -2))
+        if self.mode != "tips":
+            ok &= (np.abs(state.roll) <= self.roll_limit) & (np.abs(state.pitch) <= self.pitch_limit)
+        if state.support is not None:
+            ok &= state.support.stable
+        return ok
+
+
+class ConstraintMap:
+    """f_C^T for one robot: joints (+ measured or predicted orientation) -> task space.
+
+    Args:
+        model: the kinematic model.
+        constraints: cuboids, Theta and mode.
+        contact_tol: contact tolerance for the support prediction [m].
+        min_margin: required static stability margin under the prediction [m].
+    """
+
+    def __init__(self, model: HexapodModel, constraints: Constraints, contact_tol: float,
+                 min_margin: float = 0.0) -> None:
+        if constraints.centres_in_local.shape[0] != model.n_legs:
+            raise ConfigError("centres_in_local", constraints.centres_in_local.shape,
+                              f"one cuboid per leg ({model.n_legs})")
+        self.model = model
+        self.constraints = constraints
+        self.min_margin = float(min_margin)
+        self.support = SupportPredictor(model.n_legs, contact_tol)
+
+    def predict(self, q: np.ndarray, *, with_margin: bool = False) -> TaskState:
+        """f_C^T with the orientation predicted from the model (planning)."""
+        q = np.asarray(q, dtype=float).reshape(-1, self.model.nq)
+        frames = self.model.leg_frames(q)
+        com = self.model.com_in_body(q, frames)
+        need_margin = with_margin or self.min_margin > 0
+        sup = self.support.predict(frames.tips, com, with_margin=need_margin)
+        if self.min_margin > 0:
+            sup = sup._replace(stable=sup.stable & (sup.margin >= self.min_margin))
+        R = rotation_local_body(sup.roll, sup.pitch)
+        tips_local = np.einsum("nab,nlb->nla", R, frames.tips)
+        return TaskState(tips_local, sup.roll, sup.pitch, sup)
+
+    def measured(self, q: np.ndarray, roll: np.ndarray, pitch: np.ndarray) -> TaskState:
+        """f_C^T with a measured orientation (run time): q (n, nq), roll/pitch (n,) [rad]."""
+        q = np.asarray(q, dtype=float).reshape(-1, self.model.nq)
+        R = rotation_local_body(np.reshape(roll, -1), np.reshape(pitch, -1))
+        tips_local = np.einsum("nab,nlb->nla", R, self.model.tips_in_body(q))
+        return TaskState(tips_local, np.reshape(roll, -1).astype(float),
+                         np.reshape(pitch, -1).astype(float), None)
+
+    def in_stable(self, q: np.ndarray) -> np.ndarray:
+        """(n,) q in M_stable under the model's predicted orientation."""
+        return self.constraints.contains(self.predict(q), inner=True)
+
+    def in_constr(self, q: np.ndarray) -> np.ndarray:
+        """(n,) q in M_constr under the model's predicted orientation."""
+        return self.constraints.contains(self.predict(q), inner=False)
