@@ -11,3 +11,15 @@ from hexrun.robot import Robot as Robot
 from hexrun.robot import build_robot as build_robot
 
 __version__ = "0.1.0"
+
+__all__ = [
+    "ConstraintMap",
+    "Constraints",
+    "HexapodModel",
+    "HexstabConfig",
+    "HexstabError",
+    "Robot",
+    "TaskState",
+    "build_robot",
+    "load_config",
+]

@@ -258,12 +258,14 @@ def _constraints(t: _Table) -> ConstraintConfig:
 
 def _gait(t: _Table, legs: tuple[str, ...]) -> GaitConfig:
     raw = t.raw("tripods")
-    if not (isinstance(raw, list) and len(raw) == 2 and all(isinstance(g, list) for g in raw)):
-        raise ConfigError(t.key("tripods"), raw, "two lists of leg names")
+    if not (isinstance(raw, list) and len(raw) == 2
+            and all(isinstance(g, list) and g for g in raw)):
+        raise ConfigError(t.key("tripods"), raw, "two non-empty lists of leg names")
     flat = [leg for g in raw for leg in g]
     for leg in flat:
         if leg not in legs:
-            raise ConfigError(t.key("tripods"), leg, f"a leg name from robot.legs ({', '.join(legs)})")
+            raise ConfigError(t.key("tripods"), leg,
+                              f"a leg name from robot.legs ({', '.join(legs)})")
     if sorted(flat) != sorted(legs):
         raise ConfigError(t.key("tripods"), raw, "every leg of robot.legs exactly once")
     cfg = GaitConfig(

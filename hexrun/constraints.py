@@ -12,6 +12,7 @@ selects which constraints apply: ``tips``, ``orientation`` or ``both``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -21,6 +22,8 @@ from hexrun.config import MODES
 from hexrun.errors import ConfigError
 from hexrun.model.kinematics import HexapodModel
 from hexrun.support import Support, SupportPredictor
+
+_CHUNK = 1024  # configurations per vectorised pass: keeps the temporaries in cache
 
 
 def rotation_local_body(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
@@ -32,6 +35,19 @@ def rotation_local_body(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
     R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = 0.0, cr, -sr
     R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sp, cp * sr, cp * cr
     return R
+
+
+def rotate_to_local(tips_in_body: np.ndarray, roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """tips_in_local = R_local_body(roll, pitch) @ tips_in_body: (n, L, 3), (n,), (n,) [m, rad]."""
+    cr, sr = np.cos(roll)[:, None], np.sin(roll)[:, None]
+    cp, sp = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
+    x, y, z = tips_in_body[..., 0], tips_in_body[..., 1], tips_in_body[..., 2]
+    out = np.empty(tips_in_body.shape)
+    yz = sr * y + cr * z  # Rx(roll) then Ry(pitch)
+    out[..., 0] = cp * x + sp * yz
+    out[..., 1] = cr * y - sr * z
+    out[..., 2] = cp * yz - sp * x
+    return out
 
 
 class TaskState(NamedTuple):
@@ -126,9 +142,11 @@ class Constraints:
         half = self.inner_half if inner else self.outer_half
         ok = np.ones(state.roll.shape, dtype=bool)
         if self.mode != "orientation":
-            ok &= np.all(np.abs(state.tips_in_local - self.centres_in_local) <= half, axis=(-1, -2))
+            inside = np.abs(state.tips_in_local - self.centres_in_local) <= half
+            ok &= np.all(inside, axis=(-1, -2))
         if self.mode != "tips":
-            ok &= (np.abs(state.roll) <= self.roll_limit) & (np.abs(state.pitch) <= self.pitch_limit)
+            ok &= np.abs(state.roll) <= self.roll_limit
+            ok &= np.abs(state.pitch) <= self.pitch_limit
         if state.support is not None:
             ok &= state.support.stable
         return ok
@@ -153,27 +171,61 @@ class ConstraintMap:
         self.constraints = constraints
         self.min_margin = float(min_margin)
         self.support = SupportPredictor(model.n_legs, contact_tol)
+        self._scaled_box = {
+            inner: (*(1.0 / h).tolist(), constraints.centres_in_local / h)
+            for inner, h in ((False, constraints.outer_half), (True, constraints.inner_half))
+        }
 
     def predict(self, q: np.ndarray, *, with_margin: bool = False) -> TaskState:
-        """f_C^T with the orientation predicted from the model (planning)."""
+        """f_C^T with the orientation predicted from the model (planning): q (n, nq)."""
         q = np.asarray(q, dtype=float).reshape(-1, self.model.nq)
-        frames = self.model.leg_frames(q)
-        com = self.model.com_in_body(q, frames)
+        if q.shape[0] <= _CHUNK:
+            return self._predict_chunk(q, with_margin)
+        parts = [self._predict_chunk(q[i:i + _CHUNK], with_margin)
+                 for i in range(0, q.shape[0], _CHUNK)]
+        support = Support(*(np.concatenate(f) for f in zip(*(p.support for p in parts),
+                                                               strict=True)))
+        return TaskState(*(np.concatenate([getattr(p, name) for p in parts])
+                           for name in ("tips_in_local", "roll", "pitch")), support)
+
+    def _predict_chunk(self, q: np.ndarray, with_margin: bool) -> TaskState:
+        tips, com = self.model.tips_and_com(q)
         need_margin = with_margin or self.min_margin > 0
-        sup = self.support.predict(frames.tips, com, with_margin=need_margin)
+        sup = self.support.predict(tips, com, with_margin=need_margin)
         if self.min_margin > 0:
             sup = sup._replace(stable=sup.stable & (sup.margin >= self.min_margin))
-        R = rotation_local_body(sup.roll, sup.pitch)
-        tips_local = np.einsum("nab,nlb->nla", R, frames.tips)
-        return TaskState(tips_local, sup.roll, sup.pitch, sup)
+        return TaskState(rotate_to_local(tips, sup.roll, sup.pitch), sup.roll, sup.pitch, sup)
 
     def measured(self, q: np.ndarray, roll: np.ndarray, pitch: np.ndarray) -> TaskState:
         """f_C^T with a measured orientation (run time): q (n, nq), roll/pitch (n,) [rad]."""
         q = np.asarray(q, dtype=float).reshape(-1, self.model.nq)
-        R = rotation_local_body(np.reshape(roll, -1), np.reshape(pitch, -1))
-        tips_local = np.einsum("nab,nlb->nla", R, self.model.tips_in_body(q))
-        return TaskState(tips_local, np.reshape(roll, -1).astype(float),
-                         np.reshape(pitch, -1).astype(float), None)
+        roll = np.reshape(np.asarray(roll, dtype=float), -1)
+        pitch = np.reshape(np.asarray(pitch, dtype=float), -1)
+        return TaskState(rotate_to_local(self.model.tips_in_body(q), roll, pitch), roll, pitch,
+                         None)
+
+    def contains_measured(self, q: np.ndarray, roll: float, pitch: float, *,
+                          inner: bool = False) -> bool:
+        """One configuration (nq,) with a measured orientation [rad]: inside M_constr
+        (or M_stable with ``inner``) under the mode? The run-time detector's fast path.
+
+        Non-finite angles or joints are never inside (NaN compares false throughout).
+        """
+        c = self.constraints
+        if not (math.isfinite(roll) and math.isfinite(pitch)):
+            return False  # a broken IMU reading is never "inside"
+        if c.mode != "tips" and not (abs(roll) <= c.roll_limit and abs(pitch) <= c.pitch_limit):
+            return False
+        if c.mode == "orientation":
+            return True
+        # u = (R tip - centre) / half, row-wise; inside iff max |u| <= 1
+        hx, hy, hz, cs = self._scaled_box[inner]
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        RT_scaled = np.array(((cp * hx, 0.0, -sp * hz), (sp * sr * hx, cr * hy, cp * sr * hz),
+                              (sp * cr * hx, -sr * hy, cp * cr * hz)))
+        u = self.model.tips_single(q) @ RT_scaled
+        u -= cs
+        return bool(np.abs(u, out=u).max() <= 1.0)
 
     def in_stable(self, q: np.ndarray) -> np.ndarray:
         """(n,) q in M_stable under the model's predicted orientation."""

@@ -52,7 +52,7 @@ class OutOfReachError(KinematicsError):
         self.residual = residual
         super().__init__(
             f"leg '{leg}': target {target} [m, body frame] is out of reach "
-            f"(closest solution {residual * 1000:.2f} mm away)"
+            f"(best solution found is {residual * 1000:.2f} mm away)"
         )
 
 

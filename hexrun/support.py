@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexrun.errors import ModelError
+
 _TOL = 1e-9  # [m] numerical slack for "on or above" and "inside"
 
 
@@ -66,10 +68,11 @@ class SupportPredictor:
 
     def __init__(self, n_legs: int, contact_tol: float) -> None:
         if n_legs < 3:
-            raise ValueError("a support plane needs at least three legs")
+            raise ModelError(f"a support plane needs at least three legs, got {n_legs}")
         self.n_legs = n_legs
         self.contact_tol = contact_tol
         self._tri = np.array(list(combinations(range(n_legs), 3)))  # (T, 3)
+        self._others = np.array([[k for k in range(n_legs) if k not in t] for t in self._tri])
         self._pairs = np.array(list(combinations(range(n_legs), 2)))  # (E, 2)
 
     def predict(
@@ -85,43 +88,60 @@ class SupportPredictor:
         tips = np.asarray(tips_in_body, dtype=float)
         com = np.asarray(com_in_body, dtype=float)
         n = tips.shape[0]
-        P = tips[:, self._tri]  # (n, T, 3, 3)
-        P0 = P[:, :, 0]
-        cross = np.cross(P[:, :, 1] - P0, P[:, :, 2] - P0)  # (n, T, 3)
-        norm = np.linalg.norm(cross, axis=-1)
-        to_com = com[:, None, :] - P0
-        side = np.einsum("ntk,ntk->nt", cross, to_com)
-        orient = np.where(side >= 0, 1.0, -1.0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            normal = cross * (orient / norm)[..., None]  # (n, T, 3), body side positive
-        # every tip on or above the plane
-        dist = np.einsum("ntk,nlk->ntl", normal, tips) - np.einsum("ntk,ntk->nt", normal, P0)[
-            ..., None
-        ]  # (n, T, L)
-        above = np.all(dist >= -_TOL, axis=-1) & (norm > 1e-12)
-        # signed distance of the CoM to each triangle edge, inside positive
-        edge_min = np.full((n, len(self._tri)), np.inf)
-        for a, b in ((0, 1), (1, 2), (2, 0)):
-            e = P[:, :, b] - P[:, :, a]
-            inward = np.cross(normal, e) * orient[..., None]  # in-plane, towards the triangle
+        # Structure of arrays: component planes (n, L) keep every operation a flat ufunc.
+        X, Y, Z = tips[..., 0], tips[..., 1], tips[..., 2]
+        cx, cy, cz = (com[:, k, None] for k in range(3))
+        a, b, c = self._tri[:, 0], self._tri[:, 1], self._tri[:, 2]
+        ax, ay, az = X[:, a], Y[:, a], Z[:, a]  # (n, T)
+        bx, by, bz = X[:, b], Y[:, b], Z[:, b]
+        qx, qy, qz = X[:, c], Y[:, c], Z[:, c]
+        ux, uy, uz = bx - ax, by - ay, bz - az
+        vx, vy, vz = qx - ax, qy - ay, qz - az
+        # raw normal N = u x v, oriented towards the CoM (the body side)
+        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        wx, wy, wz = cx - ax, cy - ay, cz - az  # a -> CoM
+        side = nx * wx + ny * wy + nz * wz
+        sign = np.where(side >= 0.0, 1.0, -1.0)
+        nx, ny, nz = nx * sign, ny * sign, nz * sign
+        norm = np.sqrt(nx * nx + ny * ny + nz * nz)
+        offset = nx * ax + ny * ay + nz * az
+        # every other tip on or above the plane (tolerance scaled by |N|)
+        above = norm > 1e-12
+        for k in range(self._others.shape[1]):
+            o = self._others[:, k]
+            d_k = nx * X[:, o] + ny * Y[:, o] + nz * Z[:, o] - offset  # (n, T) times |N|
+            above &= d_k >= -_TOL * norm
+        # CoM projection inside the triangle: det[N, edge, a->CoM] >= 0 for every edge
+        # (edges taken in the order a->b->c, whose orientation relative to N is `sign`).
+        inside = np.full(side.shape, np.inf)
+        for (px, py, pz), (ex, ey, ez) in (
+            ((ax, ay, az), (ux, uy, uz)),
+            ((bx, by, bz), (qx - bx, qy - by, qz - bz)),
+            ((qx, qy, qz), (ax - qx, ay - qy, az - qz)),
+        ):
+            hx, hy, hz = cx - px, cy - py, cz - pz
+            det = (nx * (ey * hz - ez * hy) + ny * (ez * hx - ex * hz)
+                   + nz * (ex * hy - ey * hx)) * sign
+            elen = np.sqrt(ex * ex + ey * ey + ez * ez)
             with np.errstate(invalid="ignore", divide="ignore"):
-                d = np.einsum("ntk,ntk->nt", inward, com[:, None, :] - P[:, :, a]) / np.linalg.norm(
-                    e, axis=-1
-                )
-            edge_min = np.minimum(edge_min, d)
-        edge_min = np.where(np.isfinite(edge_min), edge_min, -np.inf)
-        holds = above & (edge_min >= -_TOL)
+                inside = np.minimum(inside, det / (norm * elen))  # signed distance [m]
+        inside = np.where(np.isfinite(inside), inside, -np.inf)
+        holds = above & (inside >= -_TOL)
         # choose: a holding facet, the least tilted; otherwise the hull facet nearest to holding
-        nz = np.where(np.isfinite(normal[..., 2]), normal[..., 2], -np.inf)
-        score = np.where(holds, 10.0 + nz, np.where(above, np.tanh(edge_min), -np.inf))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tilt_cos = np.where(norm > 0, nz / norm, -1.0)
+        score = np.where(holds, 10.0 + tilt_cos, np.where(above, np.tanh(inside), -np.inf))
         best = np.argmax(score, axis=1)
         rows = np.arange(n)
         stable = holds[rows, best]
-        nrm = normal[rows, best]
-        nrm = np.where(np.isfinite(nrm), nrm, np.array([0.0, 0.0, 1.0]))
-        d_best = dist[rows, best]  # (n, L)
-        contact = np.abs(d_best) <= self.contact_tol
-        height = -np.einsum("nk,nk->n", nrm, P0[rows, best])
+        scale = norm[rows, best]
+        ok = scale > 1e-12
+        safe = np.where(ok, scale, 1.0)
+        nrm = np.stack([nx[rows, best], ny[rows, best], nz[rows, best]], axis=-1) / safe[:, None]
+        nrm[~ok] = (0.0, 0.0, 1.0)
+        height = -offset[rows, best] / safe
+        dist = np.einsum("nlk,nk->nl", tips, nrm) + height[:, None]  # (n, L) tips above plane
+        contact = np.abs(dist) <= self.contact_tol
         roll, pitch = roll_pitch_from_normal(nrm)
         margin = (
             self._polygon_margin(tips, com, nrm, contact)

@@ -70,6 +70,43 @@ class HexapodModel:
         self.total_mass = float(chains.base_mass + chains.link_mass.sum())
         self._m = _ro(chains.link_mass)
         self._com_local = _ro(chains.link_com[..., None])  # (L,J,3,1)
+        # Exact multilinear expansion in beta_j = (1, sin q_j, 1 - cos q_j): see _expand.
+        X = np.stack([self._A, self._B, self._C], axis=2)  # (L,J,3,3,3): [leg, joint, basis]
+        W_tip = (np.stack([_expand(X[leg], chains.origin_xyz[leg], chains.tip_xyz[leg])
+                                    for leg in range(L)]))  # (L, 3^J, 3)
+        w_com = np.zeros((L, 3**J, 3))
+        for leg in range(L):
+            for j in range(J):
+                w = _expand(X[leg, : j + 1], chains.origin_xyz[leg, : j + 1],
+                            chains.link_com[leg, j])  # (3^(j+1), 3)
+                pad = w.reshape((3,) * (j + 1) + (1,) * (J - j - 1) + (3,))
+                full = np.zeros((3,) * J + (3,))
+                full[(slice(None),) * (j + 1) + (0,) * (J - j - 1)] = pad[
+                    (slice(None),) * (j + 1) + (0,) * (J - j - 1)]
+                w_com[leg] += chains.link_mass[leg, j] * full.reshape(3**J, 3)
+        self._com_base = _ro(chains.base_mass * chains.base_com / self.total_mass)
+        # Change of basis (1, s, 1-c) -> (1, s, c) on every joint index, then order the
+        # coefficients for a contraction that eats the last joint first (see _contract).
+        T = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]])
+        W = np.concatenate([W_tip, w_com / self.total_mass], axis=-1)  # (L, 3^J, 6)
+        W = W.reshape((L,) + (3,) * J + (6,))
+        for j in range(J):
+            W = np.moveaxis(np.tensordot(W, T, axes=([1 + j], [0])), -1, 1 + j)
+        self._W_batch = _ro(W.reshape(L, 3**J, 6))  # monomials row-major over joints 0..J-1
+        # Single-configuration fast path: one dense product over every leg's monomials.
+        W_leg = np.moveaxis(W[..., :3], -1, 1).reshape(L, 3, 3**J)  # (L, 3, 3^J)
+        dense = np.zeros((L * 3**J, L * 3))
+        for leg in range(L):
+            dense[leg * 3**J:(leg + 1) * 3**J, leg * 3:(leg + 1) * 3] = W_leg[leg].T
+        self._dense_tip = _ro(dense)
+        self._beta1 = np.zeros(L * J * 3)  # scratch: per joint (1, sin q, cos q), leg-major
+        self._beta1[0::3] = 1.0
+        self._beta1_views = (self._beta1[1::3].reshape(L, J), self._beta1[2::3].reshape(L, J))
+        # monomial m of leg l multiplies beta entries 3*(l*J + j) + digit_j(m), j = 0..J-1
+        digits = np.array(np.unravel_index(np.arange(3**J), (3,) * J))  # (J, 3^J)
+        self._mono_idx = tuple(
+            _ro(((np.arange(L)[:, None] * J + j) * 3 + digits[j][None, :]).reshape(-1)).astype(
+                np.intp) for j in range(J))
 
     # ------------------------------------------------------------------ FK
     def _joint_rotations(self, q: np.ndarray) -> np.ndarray:
@@ -93,22 +130,57 @@ class HexapodModel:
         tips = p[:, :, J - 1] + (R[:, :, J - 1] @ self._t)[..., 0]
         return LegFrames(p, R, tips)
 
+    def _contract(self, q: np.ndarray) -> np.ndarray:
+        """Evaluate the stacked tip/CoM forms: (n, L*J) -> (n, L, 6).
+
+        Columns 0-2 are the leg's tip, 3-5 its links' mass-weighted share of the CoM. The
+        monomials of every joint's ``(1, sin q_j, cos q_j)`` meet the coefficients in one
+        matrix product per leg.
+        """
+        L, J = self.n_legs, self.joints_per_leg
+        qq = q.reshape(-1, L, J)
+        n = qq.shape[0]
+        beta = np.empty((J, L, n, 3))  # joint-major so each factor is contiguous
+        beta[..., 0] = 1.0
+        np.sin(qq.transpose(2, 1, 0), out=beta[..., 1])
+        np.cos(qq.transpose(2, 1, 0), out=beta[..., 2])
+        mono = beta[0]
+        for j in range(1, J):
+            mono = (mono[..., :, None] * beta[j][..., None, :]).reshape(L, n, -1)
+        return np.swapaxes(mono @ self._W_batch, 0, 1)  # (n, L, 6)
+
     def tips_in_body(self, q: np.ndarray) -> np.ndarray:
         """Foot-tip positions in B [m]: q (n, L*J) or (L*J,) -> (n, L, 3) or (L, 3)."""
         q = np.asarray(q, dtype=float)
-        single = q.ndim == 1
-        M = self._joint_rotations(q)  # (n,L,J,3,3)
-        # Work from the tip inwards: x <- o_j + M_j x, so only vectors are carried.
-        x = self._t
-        for j in range(self.joints_per_leg - 1, -1, -1):
-            x = self._o[:, j] + M[:, :, j] @ x
-        tips = x[..., 0]
-        return tips[0] if single else tips
+        if q.ndim == 1:
+            return self.tips_single(q)
+        return self._contract(q)[..., :3]
+
+    def tips_single(self, q: np.ndarray) -> np.ndarray:
+        """Tips (L, 3) in B [m] of one configuration (L*J,), with preallocated scratch.
+
+        The fast path of the run-time detector; not thread-safe per model object.
+        """
+        qq = q.reshape(self.n_legs, self.joints_per_leg)
+        np.sin(qq, out=self._beta1_views[0])
+        np.cos(qq, out=self._beta1_views[1])
+        beta = self._beta1
+        mono = beta[self._mono_idx[0]]
+        for idx in self._mono_idx[1:]:
+            mono *= beta[idx]
+        return np.dot(mono, self._dense_tip).reshape(self.n_legs, 3)
+
+    def tips_and_com(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Foot tips (n, L, 3) and centre of mass (n, 3) in B [m] from one evaluation."""
+        q = np.asarray(q, dtype=float).reshape(-1, self.nq)
+        V = self._contract(q)
+        return V[..., :3], V[..., 3:].sum(axis=1) + self._com_base
 
     def com_in_body(self, q: np.ndarray, frames: LegFrames | None = None) -> np.ndarray:
         """Centre of mass of the whole robot in B [m]: (n, L*J) -> (n, 3)."""
-        f = frames if frames is not None else self.leg_frames(q)
-        link_com = f.p + (f.R @ self._com_local)[..., 0]  # (n,L,J,3)
+        if frames is None:
+            return self.tips_and_com(q)[1]
+        link_com = frames.p + (frames.R @ self._com_local)[..., 0]  # (n,L,J,3)
         moment = np.einsum("lj,nljk->nk", self._m, link_com)
         moment += self.chains.base_mass * self.chains.base_com
         return moment / self.total_mass
@@ -182,6 +254,26 @@ class HexapodModel:
                 raise JointLimitError(self.joint_names[j], float(q[n_idx, j]),
                                       float(self.lower[j]), float(self.upper[j]))
         return q[0] if single else q
+
+
+def _expand(X: np.ndarray, origins: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Coefficients of a point fixed in the last frame of a chain, as a multilinear form.
+
+    With ``M_j = X_j[0] + s_j X_j[1] + (1 - c_j) X_j[2]`` the point in the base frame is
+    ``o_0 + M_0 (o_1 + M_1 (... (o_{k-1} + M_{k-1} point)))``, a polynomial that is
+    linear in each ``beta_j``. Returns ``W`` (3^k, 3) with ``point_base = sum_m basis_m W_m``
+    (basis index row-major over joints 0..k-1).
+
+    Args:
+        X: (k, 3, 3, 3) per-joint [basis, out, in] matrices.
+        origins: (k, 3) joint origins [m].
+        point: (3,) the point in the last joint's child frame [m].
+    """
+    V = np.asarray(point, dtype=float)  # (3,)*depth + (3,)
+    for j in range(X.shape[0] - 1, -1, -1):
+        V = np.einsum("aij,...j->a...i", X[j], V)
+        V[(0,) * (V.ndim - 1)] += origins[j]
+    return V.reshape(-1, 3)
 
 
 def _ro(a: np.ndarray) -> np.ndarray:

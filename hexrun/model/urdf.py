@@ -79,7 +79,8 @@ def _parse_joint(elem: ET.Element) -> _Joint:
     kind = elem.get("type") or ""
     if kind not in _SUPPORTED:
         raise ModelError(
-            f"URDF joint '{name}': type '{kind}' is not supported (allowed: {', '.join(_SUPPORTED)})"
+            f"URDF joint '{name}': type '{kind}' is not supported "
+            f"(allowed: {', '.join(_SUPPORTED)})"
         )
     parent, child = elem.find("parent"), elem.find("child")
     if parent is None or child is None or not parent.get("link") or not child.get("link"):
@@ -100,10 +101,13 @@ def _parse_joint(elem: ET.Element) -> _Joint:
         lower = float(_floats(limit.get("lower"), 1, f"joint '{name}' limit lower", "0")[0])
         upper = float(_floats(limit.get("upper"), 1, f"joint '{name}' limit upper", "0")[0])
         if not lower < upper:
-            raise ModelError(f"URDF joint '{name}': limit lower {lower} must be below upper {upper}")
-    if limit is not None:
-        velocity = float(_floats(limit.get("velocity"), 1, f"joint '{name}' velocity", "inf")[0])
-        effort = float(_floats(limit.get("effort"), 1, f"joint '{name}' effort", "inf")[0])
+            raise ModelError(
+                f"URDF joint '{name}': limit lower {lower} must be below upper {upper}")
+    if limit is not None:  # velocity and effort are optional here: unbounded when absent
+        if limit.get("velocity") is not None:
+            velocity = float(_floats(limit.get("velocity"), 1, f"joint '{name}' velocity", "")[0])
+        if limit.get("effort") is not None:
+            effort = float(_floats(limit.get("effort"), 1, f"joint '{name}' effort", "")[0])
     return _Joint(name, kind, parent.get("link", ""), child.get("link", ""), xyz, R, axis,
                   lower, upper, velocity, effort)
 

@@ -1,0 +1,54 @@
+"""Shared session fixtures: the default config, its raw TOML data and the default robot."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hexrun.config import HexstabConfig, load_config
+from hexrun.robot import Robot, build_robot
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+DEFAULT_TOML = CONFIG_DIR / "phantomx_tripod.toml"
+DEFAULT_URDF = CONFIG_DIR / "phantomx_long_tibia.urdf"
+
+
+@pytest.fixture(scope="session")
+def config_dir() -> Path:
+    """The folder holding the default config and URDF."""
+    return CONFIG_DIR
+
+
+@pytest.fixture(scope="session")
+def default_toml_path() -> Path:
+    return DEFAULT_TOML
+
+
+@pytest.fixture(scope="session")
+def default_urdf_path() -> Path:
+    return DEFAULT_URDF
+
+
+@pytest.fixture(scope="session")
+def default_toml_text() -> str:
+    return DEFAULT_TOML.read_text(encoding="utf-8")
+
+
+@pytest.fixture
+def default_toml_data(default_toml_text: str) -> dict[str, Any]:
+    """A fresh parse of the default TOML for every test, so tests may modify it."""
+    return tomllib.loads(default_toml_text)
+
+
+@pytest.fixture(scope="session")
+def default_config() -> HexstabConfig:
+    return load_config(DEFAULT_TOML)
+
+
+@pytest.fixture(scope="session")
+def robot(default_config: HexstabConfig) -> Robot:
+    """The default robot (mode "both", as configured)."""
+    return build_robot(default_config)
