@@ -15,7 +15,9 @@ from typing import Annotated
 import typer
 
 from hexcache import __version__
+from hexcache.build import build_cache
 from hexcache.cycle_file import write_cycle
+from hexcache.forest import terminal_progress
 from hexrun.config import HexstabConfig, load_config
 from hexrun.errors import HexstabError
 from hexrun.robot import Robot, build_robot
@@ -42,6 +44,9 @@ def _reported() -> Iterator[None]:
     except HexstabError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(code=1) from None
+    except KeyboardInterrupt:
+        typer.echo("interrupted: nothing was written", err=True)
+        raise typer.Exit(code=130) from None
 
 
 def _load(config_path: Path) -> tuple[HexstabConfig, Robot]:
@@ -78,6 +83,65 @@ def record_cycle(
         check_cycle_stable(robot.cmap, cycle)
         path = write_cycle(out, cycle)
         typer.echo(f"recorded {cycle.n_samples} samples, period {cycle.period:g} s -> {path}")
+
+
+@app.command("build")
+def build(
+    config_path: ConfigArg,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Artefact to write (HDF5).",
+                                      show_default=False)],
+    cycle: Annotated[Path | None, typer.Option(
+        help="Cycle file (hexstab-cycle CSV); default: the config's generated gait.")] = None,
+    seeds: Annotated[int | None, typer.Option(min=1, help="Trees (default: build.seeds).")] = None,
+    nodes_per_tree: Annotated[int | None, typer.Option(
+        min=1, help="Nodes per tree (default: build.nodes_per_tree).")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="Master seed (default: build.seed).")]
+    = None,
+    jobs: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")]
+    = None,
+    mode: Annotated[str | None, typer.Option(
+        help="Constraints defining M_stable: tips, orientation or both (default: the config's).")]
+    = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+) -> None:
+    """Grow the RRT forest inside M_stable around the gait cycle and write the cache artefact."""
+    with _reported():
+        config = load_config(config_path)
+        report = build_cache(config, out, cycle_path=cycle, seeds=seeds,
+                             nodes_per_tree=nodes_per_tree, seed=seed, jobs=jobs, mode=mode,
+                             progress=None if quiet else terminal_progress())
+        typer.echo(
+            f"built {report.n_points:,} points in {report.n_trees} trees in "
+            f"{report.total_seconds:.1f} s ({report.nodes_per_second:,.0f} nodes/s) -> "
+            f"{report.path} ({report.file_bytes / 1e6:.1f} MB)")
+
+
+@app.command("inspect")
+def inspect(
+    artefact: Annotated[Path, typer.Argument(metavar="FILE", help="Cache artefact (HDF5).",
+                                             show_default=False)],
+    verify: Annotated[bool, typer.Option(
+        "--verify", help="Re-check every point, the forest, the edges and the index.")] = False,
+    plot: Annotated[Path | None, typer.Option(
+        metavar="OUT.png", help="Write a picture of the cloud and the tip clouds.")] = None,
+) -> None:
+    """Summarise an artefact; with --verify exit 1 and print one line per problem found."""
+    from hexcache import inspect as inspection
+    from hexrun.artefact.reader import load
+
+    with _reported():
+        cache = load(artefact)
+        typer.echo(inspection.format_summary(inspection.summarise(cache)))
+        if plot is not None:
+            typer.echo(f"plot -> {inspection.plot(cache, plot)}")
+        if verify:
+            problems = inspection.verify(artefact)
+            for line in problems:
+                typer.echo(line, err=True)
+            if problems:
+                raise typer.Exit(code=1)
+            typer.echo("verify: OK (points in M_stable, forest rooted at the seeds, edges "
+                       "valid, checksums, index = brute force)")
 
 
 if __name__ == "__main__":

@@ -79,3 +79,52 @@ class JointLimitError(KinematicsError):
 
 class CycleError(HexstabError):
     """A gait cycle (generated or read from a file) is unusable."""
+
+
+class ArtefactError(HexstabError):
+    """A cache artefact cannot be used. ``hdf5_path`` names the object at fault ("/" for the
+    file itself) and ``file`` the file on disk; both also appear in the message."""
+
+    def __init__(self, message: str, *, file: str = "", hdf5_path: str = "/") -> None:
+        self.file = file
+        self.hdf5_path = hdf5_path
+        where = f"{file}:{hdf5_path}" if file else hdf5_path
+        super().__init__(f"{where}: {message}")
+
+
+class NotAnArtefactError(ArtefactError):
+    """Not an HDF5 file, truncated, or not a hexstab-cache (wrong format name)."""
+
+
+class SchemaVersionError(ArtefactError):
+    """The file's schema major version is not the one this hexrun reads."""
+
+
+class ArtefactStructureError(ArtefactError):
+    """A required group, dataset or attribute is missing, or has the wrong dtype or shape,
+    or declares an absurd size."""
+
+
+class ArtefactIntegrityError(ArtefactError):
+    """Stored data does not match its checksum (fletcher32 or the stored sha256)."""
+
+
+class ArtefactValueError(ArtefactError):
+    """Stored values are invalid: NaN or inf, out of range, inconsistent with each other."""
+
+
+class ModelMismatchError(ArtefactError):
+    """The stored points are not in M_stable under the stored robot model and constraints."""
+
+
+class IndexCorruptError(ArtefactError):
+    """The stored KD-tree index is inconsistent with the points."""
+
+
+class UnsafeArtefactError(ArtefactError):
+    """The file uses HDF5 features that reach outside it (external links, virtual datasets)."""
+
+
+class ArtefactWriteError(ArtefactError):
+    """A cache artefact cannot be written: invalid inputs, an unwritable folder, a full disk.
+    Any file already at the destination is left untouched."""

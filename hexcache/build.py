@@ -1,0 +1,127 @@
+"""``hexcache build``: gait cycle -> seeds -> RRT forest in M_stable -> KD index -> artefact."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from hexcache import __version__
+from hexcache.cycle_file import read_cycle
+from hexcache.forest import BuildError, ForestParams, cycle_box, grow_forest
+from hexcache.resolution import edge_resolution
+from hexcache.writer import write_artefact
+from hexrun.config import MODES, HexstabConfig
+from hexrun.errors import ConfigError
+from hexrun.index import KDIndex
+from hexrun.robot import build_robot
+from hexsim.gait import Cycle, TripodGait, check_cycle_stable
+
+
+class BuildReport(NamedTuple):
+    """What a build produced: counts, timings [s] and the file."""
+
+    path: Path
+    n_points: int
+    n_trees: int
+    forest_seconds: float
+    total_seconds: float
+    nodes_per_second: float
+    check_step: float
+    file_bytes: int
+
+
+def seed_indices(phase: np.ndarray, n_seeds: int) -> np.ndarray:
+    """Indices of the cycle samples nearest to the phases k / n_seeds (circular distance)."""
+    if n_seeds > len(phase):
+        raise ConfigError("build.seeds", n_seeds, f"at most the cycle's {len(phase)} samples")
+    targets = np.arange(n_seeds) / n_seeds
+    gap = np.abs(phase[None, :] - targets[:, None])
+    gap = np.minimum(gap, 1.0 - gap)
+    idx = np.argmin(gap, axis=1)
+    if len(np.unique(idx)) != n_seeds:
+        raise ConfigError("build.seeds", n_seeds, "fewer seeds than distinct cycle samples")
+    return idx.astype(np.int64)
+
+
+def check_output_path(out: Path) -> None:
+    """Fail early (before a long build) when the artefact cannot be written at ``out``."""
+    parent = out.resolve().parent
+    if not parent.is_dir():
+        raise BuildError(f"cannot write {out}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise BuildError(f"cannot write {out}: folder {parent} is not writable")
+    if out.is_dir():
+        raise BuildError(f"cannot write {out}: it is a folder")
+
+
+def build_cache(
+    config: HexstabConfig,
+    out: Path,
+    *,
+    cycle_path: Path | None = None,
+    seeds: int | None = None,
+    nodes_per_tree: int | None = None,
+    seed: int | None = None,
+    jobs: int | None = None,
+    mode: str | None = None,
+    progress: Callable[[int, int, int, float], None] | None = None,
+) -> BuildReport:
+    """Build the stable-configuration cache and write it atomically to ``out``.
+
+    Arguments left as None come from the config's ``[build]`` and ``[constraints]`` tables.
+
+    Raises:
+        HexstabError: a bad config or cycle, a cycle outside M_stable, an unwritable output,
+            a failed worker. No partial output file is left behind.
+    """
+    t0 = time.perf_counter()
+    out = Path(out)
+    check_output_path(out)
+    mode = mode or config.constraints.mode
+    if mode not in MODES:
+        raise ConfigError("--mode", mode, f"one of {', '.join(MODES)}")
+    b = config.build
+    n_seeds = b.seeds if seeds is None else seeds
+    n_nodes = b.nodes_per_tree if nodes_per_tree is None else nodes_per_tree
+    master = b.seed if seed is None else seed
+    if n_seeds < 1 or n_nodes < 1 or master < 0:
+        raise ConfigError("build", {"seeds": n_seeds, "nodes_per_tree": n_nodes, "seed": master},
+                          "seeds >= 1, nodes_per_tree >= 1, seed >= 0")
+    robot = build_robot(config, mode=mode)
+    cycle: Cycle = (read_cycle(cycle_path, robot.model.joint_names) if cycle_path is not None
+                    else TripodGait(robot, config.gait).cycle())
+    check_cycle_stable(robot.cmap, cycle)
+    idx = seed_indices(cycle.phase, n_seeds)
+    resolution = edge_resolution(robot.cmap, cycle.q, b.tip_resolution)
+    lower, upper = cycle_box(cycle.q, b.bounds_margin, robot.model.lower, robot.model.upper)
+    params = ForestParams(nodes_per_tree=n_nodes, seed=master, step=b.range,
+                          check_step=resolution.step, lower=lower, upper=upper)
+    t_forest = time.perf_counter()
+    forest = grow_forest(robot.cmap, cycle.q[idx], params, jobs=jobs, progress=progress)
+    forest_seconds = time.perf_counter() - t_forest
+    index = KDIndex.build(forest.points)
+    build_info = {
+        "mode": mode, "seeds": n_seeds, "nodes_per_tree": n_nodes, "seed": master,
+        "planner": "ompl.geometric.RRT", "goal_bias": 0.0, "range_rad": b.range,
+        "check_step_rad": resolution.step, "tip_resolution_m": resolution.tip_resolution,
+        "tip_lipschitz_m_per_rad": resolution.lipschitz, "lipschitz_safety": resolution.safety,
+        "bounds_margin_rad": b.bounds_margin, "bounds_lower": lower.tolist(),
+        "bounds_upper": upper.tolist(),
+        "cycle_source": str(cycle_path) if cycle_path is not None else "generated",
+        "forest_seconds": forest_seconds, "jobs": jobs or os.cpu_count(),
+        "motions_checked": int(forest.stats[:, 0].sum()),
+        "states_checked": int(forest.stats[:, 1].sum()),
+    }
+    path = write_artefact(out, config=config, robot=robot, cycle=cycle, seed_index=idx,
+                          forest=forest, index=index, build_info=build_info,
+                          creator=f"hexcache {__version__}")
+    total = time.perf_counter() - t0
+    return BuildReport(path=path, n_points=len(forest.points), n_trees=n_seeds,
+                       forest_seconds=forest_seconds, total_seconds=total,
+                       nodes_per_second=len(forest.points) / forest_seconds,
+                       check_step=resolution.step, file_bytes=path.stat().st_size)

@@ -1,0 +1,1 @@
+"""The stable-configuration cache artefact: schema, reader, and the loaded cache object."""
