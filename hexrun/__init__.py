@@ -1,25 +1,41 @@
 """hexrun: the robot-side runtime of hexstab (kinematics, constraints, artefact, stabiliser)."""
 
+from hexrun.artefact.cache import StableCache as StableCache
+from hexrun.artefact.reader import load as load
 from hexrun.config import HexstabConfig as HexstabConfig
+from hexrun.config import RuntimeConfig as RuntimeConfig
 from hexrun.config import load_config as load_config
+from hexrun.config import load_runtime_config as load_runtime_config
 from hexrun.constraints import ConstraintMap as ConstraintMap
 from hexrun.constraints import Constraints as Constraints
 from hexrun.constraints import TaskState as TaskState
 from hexrun.errors import HexstabError as HexstabError
+from hexrun.events import EventLog as EventLog
 from hexrun.model.kinematics import HexapodModel as HexapodModel
 from hexrun.robot import Robot as Robot
 from hexrun.robot import build_robot as build_robot
+from hexrun.stabiliser import Decision as Decision
+from hexrun.stabiliser import Kind as Kind
+from hexrun.stabiliser import Stabiliser as Stabiliser
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ConstraintMap",
     "Constraints",
+    "Decision",
+    "EventLog",
     "HexapodModel",
     "HexstabConfig",
     "HexstabError",
+    "Kind",
     "Robot",
+    "RuntimeConfig",
+    "Stabiliser",
+    "StableCache",
     "TaskState",
     "build_robot",
+    "load",
     "load_config",
+    "load_runtime_config",
 ]

@@ -112,6 +112,39 @@ class BuildConfig:
 
 
 @dataclass(frozen=True)
+class RuntimeConfig:
+    """The stabiliser on the robot (hexrun.Stabiliser).
+
+    Attributes:
+        mode: constraints used for detection and recovery: "tips", "orientation" or "both".
+        radius: r, the joint-space radius of Algorithm 1's neighbourhood [rad].
+        k: stable configurations drawn per set (Algorithm 1's randomSelect).
+        list_length: sets kept in the list A (the newest); bounds memory.
+        plan_budget: time budget of one RRT-Connect call [s].
+        joint_speed: joint speed limit for executing recovery paths [rad/s].
+        path_tip_step: largest tip displacement between consecutive path states [m].
+        joint_timeout: joint readings older than this are stale [s].
+        imu_timeout: IMU readings older than this are stale [s].
+        seed: random seed (list sampling and OMPL).
+        straight_line_first: before growing RRT-Connect trees, accept the straight segment
+            c_current -> c_stable when every state on it is valid (a deviation from the
+            paper, which always plans; see docs/runtime.md).
+    """
+
+    mode: str = "both"
+    radius: float = 0.15
+    k: int = 5
+    list_length: int = 50
+    plan_budget: float = 0.05
+    joint_speed: float = 2.0
+    path_tip_step: float = 0.003
+    joint_timeout: float = 0.1
+    imu_timeout: float = 0.05
+    seed: int = 0
+    straight_line_first: bool = True
+
+
+@dataclass(frozen=True)
 class HexstabConfig:
     """Everything one config file says."""
 
@@ -120,6 +153,7 @@ class HexstabConfig:
     constraints: ConstraintConfig
     gait: GaitConfig
     build: BuildConfig
+    runtime: RuntimeConfig = RuntimeConfig()
     source: str = ""
 
     def to_dict(self) -> dict[str, Any]:
@@ -185,6 +219,13 @@ class _Table:
         if positive and any(x <= 0 for x in v):
             raise ConfigError(self.key(name), v, "every entry > 0")
         return tuple(float(x) for x in v)
+
+    def boolean(self, name: str, default: bool) -> bool:
+        self.used.add(name)
+        v = self.data.get(name, default)
+        if not isinstance(v, bool):
+            raise ConfigError(self.key(name), v, "true or false")
+        return v
 
     def names(self, name: str) -> tuple[str, ...]:
         v = self.raw(name)
@@ -292,6 +333,41 @@ def _build(t: _Table) -> BuildConfig:
     return cfg
 
 
+def runtime_from_table(t: _Table) -> RuntimeConfig:
+    """Validate a ``[runtime]`` table (every key optional; defaults in RuntimeConfig)."""
+    d = RuntimeConfig()
+    cfg = RuntimeConfig(
+        mode=t.string("mode", MODES, default=d.mode),
+        radius=t.number("radius_rad", lo=0, lo_open=True, default=d.radius),
+        k=t.integer("k", lo=1, hi=10_000, default=d.k),
+        list_length=t.integer("list_length", lo=1, hi=1_000_000, default=d.list_length),
+        plan_budget=t.number("plan_budget_s", lo=0, lo_open=True, hi=60.0,
+                             default=d.plan_budget),
+        joint_speed=t.number("joint_speed_rad_s", lo=0, lo_open=True, default=d.joint_speed),
+        path_tip_step=t.number("path_tip_step_mm", lo=0, lo_open=True,
+                               default=d.path_tip_step * 1000) / 1000,
+        joint_timeout=t.number("joint_timeout_s", lo=0, lo_open=True, default=d.joint_timeout),
+        imu_timeout=t.number("imu_timeout_s", lo=0, lo_open=True, default=d.imu_timeout),
+        seed=t.integer("seed", lo=0, hi=2**31 - 1, default=d.seed),
+        straight_line_first=t.boolean("straight_line_first", default=d.straight_line_first),
+    )
+    t.done()
+    return cfg
+
+
+def load_runtime_config(path: str | Path) -> RuntimeConfig:
+    """Read only the ``[runtime]`` table of a TOML file (what the robot needs besides the
+    artefact). Raises ConfigError."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError("<file>", str(path), f"a readable TOML file ({exc.strerror})") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("<file>", str(path), f"valid TOML ({exc})") from exc
+    return runtime_from_table(_Table(data.get("runtime", {}), "runtime"))
+
+
 def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> HexstabConfig:
     """Validate parsed TOML data; relative paths are resolved against ``base_dir``."""
     top = _Table(data, "")
@@ -302,9 +378,9 @@ def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> 
         constraints=_constraints(top.table("constraints")),
         gait=_gait(top.table("gait"), robot.legs),
         build=_build(top.table("build")),
+        runtime=runtime_from_table(_Table(top.raw("runtime", {}), "runtime")),
         source=source,
     )
-    top.raw("runtime", {})  # owned by hexrun.stabiliser; validated there
     top.done()
     return cfg
 

@@ -128,3 +128,11 @@ class UnsafeArtefactError(ArtefactError):
 class ArtefactWriteError(ArtefactError):
     """A cache artefact cannot be written: invalid inputs, an unwritable folder, a full disk.
     Any file already at the destination is left untouched."""
+
+
+class SimulationError(HexstabError):
+    """The simulator (hexsim's MuJoCo model) cannot be built, is used wrongly, or diverged."""
+
+
+class RecoveryError(HexstabError):
+    """A recovery problem or path is malformed (shapes, non-finite values, bad limits)."""

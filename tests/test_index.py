@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,6 +112,75 @@ def test_points_within_rounding_of_the_sphere(r: float) -> None:
         assert ix.verify_against_brute_force(x, r) == []
 
 
+@pytest.mark.parametrize("r", [1e-9, 0.05, 0.15, 0.3])
+def test_points_within_float32_rounding_of_the_sphere(r: float) -> None:
+    """Rows inside the fast path's float32 error band must be settled by the definition."""
+    rng = np.random.default_rng(9)
+    x = rng.normal(0.0, 0.3, DIM)
+    u = rng.normal(0.0, 1.0, (300, DIM))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    scale = 1.0 + np.repeat(np.arange(-15, 15) * 1e-7, 10)[:, None]  # (300, 1)
+    P = np.vstack([x + r * scale * u, x + rng.normal(0.0, 0.2, (700, DIM))])
+    ix = KDIndex.build(P, leaf_size=16)
+    np.testing.assert_array_equal(ix.query_radius(x, r), brute(P, x, r))
+    assert ix.count_radius(x, r) == brute(P, x, r).size
+
+
+def test_typical_queries_take_the_fast_path(cloud: np.ndarray, index: KDIndex) -> None:
+    """A guard against a bound so loose that every query falls back to float64."""
+    Q = near_queries(cloud, 50, seed=10)
+    final = [index._hits(x, 0.3)[1] for x in Q]  # (indices, answered by the definition)
+    assert sum(final) <= 10
+
+
+@pytest.mark.parametrize("scale", [2.0**-130, 2.0**-70, 1e-12, 1e6, 1e20, 1e150])
+def test_extreme_magnitudes_stay_exact(scale: float) -> None:
+    """float32 underflow (tiny scales) and overflow (huge ones) must not cost exactness."""
+    rng = np.random.default_rng(11)
+    P = rng.normal(0.0, 1.0, (400, 5)) * scale
+    ix = KDIndex.build(P, leaf_size=8)
+    Q = np.vstack([P[:3], rng.normal(0.0, scale, (3, 5))])
+    for r in (0.0, 0.5 * scale, 2.0 * scale):
+        assert ix.verify_against_brute_force(Q, r) == []
+
+
+def test_far_queries_and_huge_radii(index: KDIndex, cloud: np.ndarray) -> None:
+    far = np.full(DIM, 1e200)
+    assert index.query_radius(far, 1.0).size == 0  # warnings are errors here, too
+    with np.errstate(all="raise"):
+        assert index.query_radius(far, 1.0).size == 0
+        want = brute(cloud, cloud[1], 0.2)
+        np.testing.assert_array_equal(index.query_radius(cloud[1], 0.2), want)
+        s = 2.0**-70  # float32 underflows in the fast path; exact scaling in float64
+        tiny = KDIndex.build(cloud * s)
+        np.testing.assert_array_equal(tiny.query_radius(cloud[1] * s, 0.2 * s), want)
+    np.testing.assert_array_equal(index.query_radius(cloud[0], 1e20), np.arange(len(cloud)))
+    np.testing.assert_array_equal(index.query_radius(cloud[0], 1e300), np.arange(len(cloud)))
+
+
+def test_concurrent_queries_agree(index: KDIndex, cloud: np.ndarray) -> None:
+    Q = near_queries(cloud, 200, seed=12)
+    want = [brute(cloud, x, 0.2) for x in Q]
+
+    def run(_: int) -> bool:
+        pairs = zip(Q, want, strict=True)
+        return all(np.array_equal(index.query_radius(x, 0.2), w) for x, w in pairs)
+
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        assert all(pool.map(run, range(4)))
+
+
+def test_verifier_reports_wrong_answers(cloud: np.ndarray, index: KDIndex) -> None:
+    class Dropping(KDIndex):
+        def query_radius(self, x: np.ndarray, r: float) -> np.ndarray:
+            return super().query_radius(x, r)[1:]
+
+    broken = Dropping.from_arrays(cloud, index.to_arrays(), index.attrs())
+    problems = broken.verify_against_brute_force(cloud[:3], 0.2)
+    assert len(problems) == 3
+    assert "missing" in problems[0]
+
+
 def test_duplicate_points() -> None:
     rng = np.random.default_rng(4)
     base = rng.normal(0.0, 0.1, (20, DIM))
@@ -167,6 +238,13 @@ def test_wrong_query_shape_raises_a_hexstab_error(index: KDIndex, shape: tuple) 
     assert not isinstance(info.value, ValueError)
 
 
+@pytest.mark.parametrize(("x", "r"), [([[0.0] * 3, [0.0]], 0.1), (np.zeros(DIM), "wide"),
+                                      (np.zeros(DIM), None), ("x", 0.1)])
+def test_malformed_queries_raise_a_hexstab_error(index: KDIndex, x: object, r: object) -> None:
+    with pytest.raises(HexstabError):
+        index.query_radius(x, r)  # type: ignore[arg-type]
+
+
 def test_query_accepts_lists_and_ints(index: KDIndex, cloud: np.ndarray) -> None:
     np.testing.assert_array_equal(index.query_radius(cloud[7].tolist(), 1),
                                   brute(cloud, cloud[7], 1.0))
@@ -186,6 +264,31 @@ def test_build_is_deterministic(cloud: np.ndarray) -> None:
         np.testing.assert_array_equal(arr, other)
 
 
+def test_fortran_ordered_points() -> None:
+    P = np.asfortranarray(tube(500, seed=14))
+    ix = KDIndex.build(P, leaf_size=8)
+    loaded = KDIndex.from_arrays(P, ix.to_arrays(), ix.attrs())
+    assert loaded.verify_against_brute_force(near_queries(P, 20, seed=15), 0.2) == []
+
+
+def test_build_keeps_its_own_copy_of_the_points() -> None:
+    P = tube(200, seed=13)
+    ix = KDIndex.build(P, leaf_size=8)
+    x = P[0].copy()
+    want = brute(P, x, 0.2)
+    P += 10.0
+    np.testing.assert_array_equal(ix.query_radius(x, 0.2), want)
+
+
+def test_stats(index: KDIndex, cloud: np.ndarray) -> None:
+    stats = index.stats()
+    assert stats["n_points"] == len(cloud) and stats["dim"] == DIM
+    assert stats["n_leaves"] == 2 ** stats["depth"]
+    assert stats["leaf_points_min"] * stats["n_leaves"] <= len(cloud)
+    assert 0.0 < stats["leaf_radius_min"] <= stats["leaf_radius_mean"] <= stats["leaf_radius_max"]
+    assert stats["stored_bytes"] > 0 and stats["runtime_bytes"] > 0
+
+
 def test_layout_dtypes_shapes_and_balance(index: KDIndex, cloud: np.ndarray) -> None:
     arrays, attrs = index.to_arrays(), index.attrs()
     n, d, depth = len(cloud), DIM, attrs["depth"]
@@ -193,7 +296,8 @@ def test_layout_dtypes_shapes_and_balance(index: KDIndex, cloud: np.ndarray) -> 
     want = {"perm": (np.int64, (n,)), "node_start": (np.int64, (n_nodes,)),
             "node_stop": (np.int64, (n_nodes,)), "node_lo": (np.float64, (n_nodes, d)),
             "node_hi": (np.float64, (n_nodes, d)), "split_dim": (np.int32, (n_nodes,)),
-            "split_value": (np.float64, (n_nodes,))}
+            "split_value": (np.float64, (n_nodes,)),
+            "leaf_center": (np.float64, (2**depth, d))}
     assert {k: (v.dtype.type, v.shape) for k, v in arrays.items()} == want
     assert attrs == {"kind": KDIndex.KIND, "leaf_size": 16, "n_points": n, "dim": d,
                      "depth": depth, "n_nodes": n_nodes, "n_leaves": 2**depth}
@@ -229,11 +333,36 @@ def test_round_trip_gives_identical_answers(cloud: np.ndarray, index: KDIndex) -
     assert loaded.stats() == index.stats()
 
 
+def test_index_without_leaf_centres_loads(cloud: np.ndarray, index: KDIndex) -> None:
+    """Files written before leaf_center existed (schema 1.0 golden file) still load."""
+    arrays = {k: v for k, v in index.to_arrays().items() if k != "leaf_center"}
+    loaded = KDIndex.from_arrays(cloud, arrays, index.attrs())
+    assert set(loaded.to_arrays()) == set(arrays)
+    assert loaded.verify_against_brute_force(near_queries(cloud, 30, seed=16), 0.2) == []
+
+
 def test_round_trip_through_big_endian_arrays(cloud: np.ndarray, index: KDIndex) -> None:
     """Another platform's byte order (as h5py may hand it back) loads the same index."""
     arrays = {k: v.astype(v.dtype.newbyteorder(">")) for k, v in index.to_arrays().items()}
-    loaded = KDIndex.from_arrays(cloud, arrays, index.attrs())
+    loaded = KDIndex.from_arrays(cloud.astype(">f8"), arrays, index.attrs())
     x = cloud[9]
+    np.testing.assert_array_equal(loaded.query_radius(x, 0.2), brute(cloud, x, 0.2))
+
+
+def test_round_trip_through_hdf5(cloud: np.ndarray, index: KDIndex, tmp_path: Path) -> None:
+    """The layout survives h5py as plain datasets and attributes (what the artefact does)."""
+    h5py = pytest.importorskip("h5py")
+    path = tmp_path / "index.h5"
+    with h5py.File(path, "w") as f:
+        group = f.create_group("index")
+        for name, arr in index.to_arrays().items():
+            group.create_dataset(name, data=arr)
+        group.attrs.update(index.attrs())
+    with h5py.File(path, "r") as f:
+        arrays = {name: ds[()] for name, ds in f["index"].items()}
+        attrs = dict(f["index"].attrs)
+    loaded = KDIndex.from_arrays(cloud, arrays, attrs, file=str(path))
+    x = cloud[11]
     np.testing.assert_array_equal(loaded.query_radius(x, 0.2), brute(cloud, x, 0.2))
 
 
@@ -308,6 +437,18 @@ def _missing_stop(a: dict[str, np.ndarray], first_leaf: int) -> None:
     del a["node_stop"]
 
 
+def _centre_outside(a: dict[str, np.ndarray], first_leaf: int) -> None:
+    a["leaf_center"][4] = a["node_hi"][first_leaf + 4] + 0.5
+
+
+def _centre_nan(a: dict[str, np.ndarray], first_leaf: int) -> None:
+    a["leaf_center"][0, 0] = np.nan
+
+
+def _centre_shape(a: dict[str, np.ndarray], first_leaf: int) -> None:
+    a["leaf_center"] = a["leaf_center"][:, :-1]
+
+
 def _not_an_array(a: dict[str, np.ndarray], first_leaf: int) -> None:
     a["split_value"] = a["split_value"].tolist()  # type: ignore[assignment]
 
@@ -320,6 +461,8 @@ def _not_an_array(a: dict[str, np.ndarray], first_leaf: int) -> None:
     (_nan_bound, "node_lo"), (_inf_bound, "node_hi"), (_lo_float32, "node_lo"),
     (_hi_short, "node_hi"), (_bad_split_value, "split_value"), (_bad_split_dim, "split_dim"),
     (_leaf_split_dim, "split_dim"), (_not_an_array, "split_value"),
+    (_centre_outside, "leaf_center"), (_centre_nan, "leaf_center"),
+    (_centre_shape, "leaf_center"),
 ])
 def test_from_arrays_rejects_corruption(cloud: np.ndarray, index: KDIndex, mutate: Mutation,
                                         name: str) -> None:
@@ -350,6 +493,9 @@ def test_from_arrays_rejects_other_points(cloud: np.ndarray, index: KDIndex) -> 
     moved[10] = np.nan
     with pytest.raises(IndexCorruptError) as info:
         KDIndex.from_arrays(moved, index.to_arrays(), index.attrs())
+    assert info.value.hdf5_path == "/forest/points"
+    with pytest.raises(IndexCorruptError) as info:
+        KDIndex.from_arrays(cloud.astype(np.float32), index.to_arrays(), index.attrs())
     assert info.value.hdf5_path == "/forest/points"
 
 

@@ -1,0 +1,468 @@
+"""Benchmark: the robot-side runtime -- recovery planning, import, artefact load and memory.
+
+Run: ``python bench/runtime.py [ARTEFACT]``. Prints tables and writes
+``bench/results/runtime.json``. Targets (issue): recovery success >= 99 % within 50 ms and a
+median plan time <= 5 ms; the paper reports 0.11 s on average for RRT-Connect on a Pandaboard.
+
+Recovery workload: synthetic slips -- a gait-cycle configuration with one stance leg's tip
+displaced 20-80 mm along the ground in L (IK re-solved for that leg), the body orientation
+the model predicts for it taken as the measurement -- kept when outside M_constr, i.e. when
+the detector would fire. Each slip gets the candidate list Algorithm 1 would have built just
+before it: k = 5 points of P drawn at random (seeded) within r = 0.15 rad of the pre-slip
+configuration, then the pre-slip configuration itself. Candidates are tried in order, 50 ms
+each, until one is solved (Algorithm 2).
+
+Planners compared on the same slips in the same run:
+- ``hexrun``: RecoveryPlanner as shipped (straight segment first, then RRT-Connect with the
+  vectorised edge validator, shortcutting);
+- ``hexrun_rrt``: the same without the straight-segment answer (always grows trees);
+- ``plain_ompl``: RRT-Connect with OMPL's DiscreteMotionValidator at the default resolution and
+  a per-state Python checker calling the same validity rule (same range), no simplification;
+- ``plain_ompl_fine``: the same with the resolution set to the artefact's check step (the
+  guarantee hexrun gives), on the first ``n_fine`` slips only (it is slow).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import statistics
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+
+import hexrun.recovery.ompl_planner as op
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine, per_call_us, write_json
+
+DEFAULT_ARTEFACT = Path(__file__).resolve().parents[1] / "artifacts" / "phantomx_tripod.h5"
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
+
+
+# --------------------------------------------------------------------------- baseline
+class BaselinePlanner:
+    """Plain OMPL RRT-Connect with a per-state Python checker (the comparison baseline).
+
+    OMPL's default motion validator (DiscreteMotionValidator) at the default state validity
+    checking resolution (1 % of the space's maximum extent), the same validity rule called on
+    one state at a time, no straight-line answer, no simplification.
+
+    Args:
+        cmap: the constraint map. seed: process-wide OMPL seed. range_: RRT-Connect step [rad]
+        (None: OMPL's default, 20 % of the maximum extent). resolution_rad: spacing of the
+        checked states on an edge [rad] (None: OMPL's default).
+    """
+
+    def __init__(self, cmap: Any, *, seed: int = 0, range_: float | None = op.DEFAULT_RANGE,
+                 resolution_rad: float | None = None) -> None:
+        op.seed_ompl(seed)
+        model = cmap.model
+        self.nq = model.nq
+        self._query = op._Query(cmap)
+        self._space = op._space(model.lower, model.upper)
+        self._si = ob.SpaceInformation(self._space)
+        self._si.setStateValidityChecker(
+            op._state_checker(self._query, self.nq, ends_known=False, deferred=False))
+        if resolution_rad is not None:
+            self._si.setStateValidityCheckingResolution(
+                float(resolution_rad) / self._si.getMaximumExtent())
+        self._si.setup()
+        self.resolution_rad = (self._si.getStateValidityCheckingResolution()
+                               * self._si.getMaximumExtent())  # [rad]
+        self._planner = og.RRTConnect(self._si)
+        if range_ is not None:
+            self._planner.setRange(float(range_))
+        self._pdef = ob.ProblemDefinition(self._si)
+        self._planner.setProblemDefinition(self._pdef)
+        self._planner.setup()
+        self._start = self._si.allocState()
+        self._goal = self._si.allocState()
+        self._closed = False
+        op._open_planners.add(self)
+
+    def plan(self, problem: Any, budget_s: float) -> Any:
+        """Plain RRT-Connect solve within ``budget_s`` [s] (never raises an Exception)."""
+        t0 = time.perf_counter()
+        query = self._query
+        try:
+            bad = ("planner closed" if self._closed
+                   else op._check_inputs(problem, self.nq, budget_s))
+            if bad:
+                return op.PlanResult("error", None, time.perf_counter() - t0, 0, bad)
+            query.reset(problem, t0 + float(budget_s))
+            nq = self.nq
+            self._start[0:nq] = problem.start.tolist()
+            self._goal[0:nq] = problem.goal.tolist()
+            self._pdef.setStartAndGoalStates(self._start, self._goal)
+            ptc = ob.plannerOrTerminationCondition(
+                ob.timedPlannerTerminationCondition(float(budget_s)),
+                ob.PlannerTerminationCondition(lambda: query.error is not None))
+            status = op._status_of(self._planner.solve(ptc))
+            del ptc
+            if query.error is not None:
+                status = "error"
+            path = None
+            if status == "solved" and self._pdef.hasExactSolution():
+                path = op._path_array(self._pdef.getSolutionPath(), nq)
+            elif status == "solved":
+                status = "timeout"
+            return op.PlanResult(status, path, time.perf_counter() - t0, query.states,
+                                 "plain RRT-Connect" if status == "solved" else status)
+        except Exception as exc:
+            return op.PlanResult("error", None, time.perf_counter() - t0, query.states,
+                                 f"{type(exc).__name__}: {exc}")
+        finally:
+            query.problem = None
+            if not self._closed:
+                self._pdef.clearSolutionPaths()
+                self._planner.clear()
+
+    def close(self) -> None:
+        """Detach the checker and drop every OMPL object (idempotent)."""
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        try:
+            self._si.setStateValidityChecker(ob.AllValidStateValidityChecker(self._si))
+        finally:
+            self._query.cmap = None
+            for name in ("_start", "_goal", "_pdef", "_planner", "_si", "_space"):
+                self.__dict__.pop(name, None)
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):  # interpreter shutdown
+            self.close()
+
+
+# --------------------------------------------------------------------------- workload
+def synthetic_slips(cache: Any, n: int, *, seed: int = 0, lo: float = 0.020,
+                    hi: float = 0.080) -> list[dict[str, Any]]:
+    """``n`` detected slips: dicts with q_pre, q, roll, pitch [rad], leg, shift (2,) [m]."""
+    from hexrun.constraints import rotation_local_body
+    from hexrun.errors import KinematicsError
+
+    rng = np.random.default_rng(seed)
+    cmap, model, out, tried = cache.cmap, cache.model, [], 0
+    while len(out) < n and tried < 100 * n:
+        tried += 1
+        q_pre = cache.cycle_q[rng.integers(len(cache.cycle_q))]
+        st = cmap.predict(q_pre[None])
+        leg = int(rng.choice(np.flatnonzero(st.support.contact[0])))  # a stance leg
+        angle, dist = rng.uniform(0.0, 2 * np.pi), rng.uniform(lo, hi)
+        shift = dist * np.array([np.cos(angle), np.sin(angle)])
+        target = st.tips_in_local[0].copy()
+        target[leg, :2] += shift  # along the ground, in L
+        R = rotation_local_body(st.roll, st.pitch)[0]
+        try:
+            q = model.solve_ik(target @ R, q_pre)
+        except KinematicsError:
+            continue
+        if cmap.in_constr(q[None])[0]:
+            continue  # not detected
+        sp = cmap.predict(q[None])
+        out.append({"q_pre": q_pre, "q": q, "roll": float(sp.roll[0]),
+                    "pitch": float(sp.pitch[0]), "leg": leg, "shift": shift})
+    return out
+
+
+def candidate_list(cache: Any, q_pre: np.ndarray, rng: np.random.Generator, *, k: int,
+                   radius: float) -> np.ndarray:
+    """Algorithm 1's set for c_current = q_pre: k random points of P within r, then q_pre."""
+    near = cache.index.query_radius(q_pre, radius)
+    pick = rng.choice(near, size=min(k, len(near)), replace=False) if len(near) else []
+    return np.concatenate([cache.points[np.asarray(pick, dtype=np.int64)], q_pre[None]])
+
+
+def _pct(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def _run_planner(cache: Any, planner: Any, slips: list[dict[str, Any]],
+                 candidates: list[np.ndarray], budget: float, total_budget: float
+                 ) -> dict[str, Any]:
+    from hexrun.recovery import build_recovery_problem, validity
+    from hexrun.recovery.problem import path_states
+
+    step = cache.build["check_step_rad"]
+    totals, attempts, states, calls, first_ok = [], [], [], [], []
+    statuses: Counter[str] = Counter()
+    solved = within = valid_paths = straight = 0
+    for slip, cands in zip(slips, candidates, strict=True):
+        spent, n_states, tries, done = 0.0, 0, 0, False
+        for goal in cands:
+            problem = build_recovery_problem(cache.cmap, slip["q"], slip["roll"],
+                                             slip["pitch"], goal, check_step=step)
+            res = planner.plan(problem, budget)
+            tries += 1
+            spent += res.plan_time
+            n_states += res.states_checked
+            calls.append(res.plan_time)
+            statuses[res.status] += 1
+            if res.status == "solved":
+                done = True
+                straight += res.message == "straight segment"
+                dense = path_states(res.path, step)
+                valid_paths += bool(np.all(validity(cache.cmap, problem, dense)))
+                break
+        first_ok.append(tries == 1 and done)
+        solved += done
+        within += done and spent <= total_budget
+        totals.append(spent)
+        attempts.append(tries)
+        states.append(n_states)
+    n = len(slips)
+    return {
+        "slips": n,
+        "success_rate": solved / n,
+        "success_within_total_budget": within / n,
+        "first_candidate_success": float(np.mean(first_ok)),
+        "median_ms": statistics.median(totals) * 1e3,
+        "p95_ms": _pct(totals, 95) * 1e3,
+        "mean_ms": float(np.mean(totals)) * 1e3,
+        "max_ms": max(totals) * 1e3,
+        "median_call_ms": statistics.median(calls) * 1e3,
+        "mean_attempts": float(np.mean(attempts)),
+        "mean_states_checked": float(np.mean(states)),
+        "paths_valid_at_check_step": valid_paths / solved if solved else None,
+        "straight_segment_answers": straight / solved if solved else None,
+        "statuses": dict(statuses),
+    }
+
+
+def bench_recovery(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int = 240,
+                   n_fine: int = 40, seed: int = 0, k: int = 5, radius: float = 0.15,
+                   budget: float = 0.05, total_budget: float = 0.05) -> dict[str, Any]:
+    """Recovery on synthetic slips, hexrun vs plain OMPL (see the module docstring)."""
+    from hexrun.artefact.reader import load
+    from hexrun.recovery import RecoveryPlanner, build_recovery_problem, validity
+
+    cache = load(artefact)
+    slips = synthetic_slips(cache, n_slips, seed=seed)
+    rng = np.random.default_rng(seed + 1)
+    candidates = [candidate_list(cache, s["q_pre"], rng, k=k, radius=radius) for s in slips]
+    planners = {
+        "hexrun": RecoveryPlanner(cache.cmap, seed=seed),
+        "hexrun_rrt": RecoveryPlanner(cache.cmap, seed=seed, straight_line_first=False),
+        "plain_ompl": BaselinePlanner(cache.cmap, seed=seed),
+    }
+    step = cache.build["check_step_rad"]
+    planners["plain_ompl_fine"] = BaselinePlanner(cache.cmap, seed=seed, resolution_rad=step)
+    results = {}
+    for name, pl in planners.items():
+        n = n_fine if name == "plain_ompl_fine" else len(slips)  # slow: a subset
+        results[name] = _run_planner(cache, pl, slips[:n], candidates[:n], budget, total_budget)
+    for name in ("plain_ompl", "plain_ompl_fine"):
+        results[name]["resolution_rad"] = planners[name].resolution_rad
+    for pl in planners.values():
+        pl.close()
+    base, ours = results["plain_ompl"]["median_ms"], results["hexrun"]["median_ms"]
+    # the cost of one validity call, for scale
+    s0 = slips[0]
+    problem = build_recovery_problem(cache.cmap, s0["q"], s0["roll"], s0["pitch"],
+                                     s0["q_pre"], check_step=cache.build["check_step_rad"])
+    edge = np.linspace(s0["q"], s0["q_pre"], 33)
+    return {
+        "artefact": str(artefact),
+        "workload": {"slips": len(slips), "shift_mm": [20, 80], "k": k, "radius_rad": radius,
+                     "budget_per_attempt_s": budget, "total_budget_s": total_budget,
+                     "check_step_rad": cache.build["check_step_rad"],
+                     "mean_shift_mm": float(np.mean([np.linalg.norm(s["shift"])
+                                                     for s in slips]) * 1e3)},
+        "planners": results,
+        "median_ratio_plain_over_hexrun": base / ours if ours > 0 else float("nan"),
+        "median_ratio_plain_over_hexrun_rrt":
+            base / results["hexrun_rrt"]["median_ms"],
+        "median_ratio_plain_fine_over_hexrun_rrt":
+            results["plain_ompl_fine"]["median_ms"] / results["hexrun_rrt"]["median_ms"],
+        "note": "plain_ompl_fine is cut off by the budget (every attempt of an unsolved slip "
+                "costs 50 ms), so its ratio is a lower bound; 'straight' counts answers given "
+                "by the straight start-goal segment without growing trees",
+        "validity_call_us": {
+            "1 state": per_call_us(lambda: validity(cache.cmap, problem, s0["q"][None]), 200),
+            "33 states (one edge)": per_call_us(lambda: validity(cache.cmap, problem, edge),
+                                                200),
+        },
+        "targets": {"success_rate": 0.99, "median_ms": 5.0, "paper_mean_s": 0.11},
+    }
+
+
+# --------------------------------------------------------------------------- import / load
+_IMPORT = """
+import sys, time
+t0 = time.perf_counter()
+import hexrun
+t1 = time.perf_counter()
+import hexrun.recovery  # free when hexrun already imports it (through the stabiliser)
+t2 = time.perf_counter()
+bad = [m for m in ("typer", "mujoco", "pinocchio", "matplotlib", "hexcache", "hexsim")
+       if m in sys.modules]
+heavy = [m for m in ("ompl", "h5py", "scipy") if m in sys.modules]
+print(t1 - t0, t2 - t1, ",".join(bad) or "-", ",".join(heavy) or "-")
+"""
+
+_LOAD = """
+import sys, time
+from hexrun.artefact.reader import load
+def rss():
+    with open("/proc/self/status") as f:
+        return next(int(l.split()[1]) for l in f if l.startswith("VmRSS"))
+r0 = rss()
+t0 = time.perf_counter()
+cache = load(sys.argv[1])
+t1 = time.perf_counter()
+r1 = rss()
+from hexrun.recovery import RecoveryPlanner
+planner = RecoveryPlanner(cache.cmap, seed=0)
+r2 = rss()
+print(t1 - t0, r0, r1, r2)
+"""
+
+
+def _python(code: str, *args: str) -> list[str]:
+    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         check=True)
+    return out.stdout.split()
+
+
+def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: int = 5
+                             ) -> dict[str, Any]:
+    """``import hexrun`` and artefact load in fresh processes; resident memory after load."""
+    imports = [_python(_IMPORT) for _ in range(runs)]
+    loads = [_python(_LOAD, str(artefact)) for _ in range(runs)]
+    bad = sorted({m for row in imports for m in row[2].split(",") if m != "-"})
+    return {
+        "import_hexrun_s": statistics.median(float(r[0]) for r in imports),
+        "import_hexrun_recovery_s": statistics.median(float(r[1]) for r in imports),
+        "workstation_modules_imported": bad,
+        "heavy_modules_imported_by_hexrun": imports[0][3].split(",") if imports[0][3] != "-"
+        else [],
+        "load_s": statistics.median(float(r[0]) for r in loads),
+        "load_s_all": [float(r[0]) for r in loads],
+        "rss_before_load_mb": statistics.median(int(r[1]) for r in loads) / 1024,
+        "rss_after_load_mb": statistics.median(int(r[2]) for r in loads) / 1024,
+        "rss_with_planner_mb": statistics.median(int(r[3]) for r in loads) / 1024,
+        "runs": runs,
+    }
+
+
+# --------------------------------------------------------------------------- report
+def _share(x: float | None) -> str:
+    return "-" if x is None else f"{x:.1%}"
+
+
+def _print_recovery(rec: dict[str, Any]) -> None:
+    w = rec["workload"]
+    print(f"recovery: {w['slips']} detected slips (mean shift {w['mean_shift_mm']:.0f} mm), "
+          f"k={w['k']} + pre-slip, r={w['radius_rad']} rad, {w['budget_per_attempt_s'] * 1e3:.0f}"
+          f" ms per attempt")
+    head = (f"{'planner':15s} {'slips':>5s} {'success':>8s} {'<=50ms':>7s} {'median':>8s} "
+            f"{'p95':>8s} {'attempts':>8s} {'states':>8s} {'valid@step':>10s} {'straight':>8s}")
+    print(head)
+    for name, r in rec["planners"].items():
+        print(f"{name:15s} {r['slips']:5d} {r['success_rate']:8.1%} "
+              f"{r['success_within_total_budget']:7.1%} {r['median_ms']:6.2f}ms "
+              f"{r['p95_ms']:6.2f}ms {r['mean_attempts']:8.2f} "
+              f"{r['mean_states_checked']:8.0f} {_share(r['paths_valid_at_check_step']):>10s} "
+              f"{_share(r['straight_segment_answers']):>8s}")
+    print(f"median plan time, plain OMPL / hexrun: {rec['median_ratio_plain_over_hexrun']:.1f}x"
+          f" (plain / hexrun_rrt: {rec['median_ratio_plain_over_hexrun_rrt']:.1f}x; plain at "
+          f"check_step / hexrun_rrt: {rec['median_ratio_plain_fine_over_hexrun_rrt']:.1f}x)")
+    print("targets: success >= 99 %, median <= 5 ms; paper: 110 ms mean on a Pandaboard")
+    for what, t in rec["validity_call_us"].items():
+        print(f"validity rule, {what}: {t['median_us']:.0f} us per call")
+
+
+def _print_import(imp: dict[str, Any]) -> None:
+    print(f"import hexrun {imp['import_hexrun_s'] * 1e3:.0f} ms, then hexrun.recovery "
+          f"{imp['import_hexrun_recovery_s'] * 1e3:.0f} ms; workstation modules: "
+          f"{', '.join(imp['workstation_modules_imported']) or 'none'}; also loaded: "
+          f"{', '.join(imp['heavy_modules_imported_by_hexrun']) or 'none'}")
+    print(f"artefact load {imp['load_s'] * 1e3:.0f} ms (median of {imp['runs']} processes); "
+          f"RSS {imp['rss_before_load_mb']:.0f} MB before, {imp['rss_after_load_mb']:.0f} MB "
+          f"after load, {imp['rss_with_planner_mb']:.0f} MB with a planner")
+
+
+def bench_stable_tick(artefact: str | Path = DEFAULT_ARTEFACT, *, seconds: float = 60.0
+                      ) -> dict[str, Any]:
+    """The stabiliser's calls while walking the cycle (35 Hz joints, 100 Hz IMU), one core.
+
+    The joint call is the stable tick: sample checks, detection and one Algorithm 1 step
+    (KD-tree radius query, random selection, ring-buffer append). Reports median, p99 and
+    the maximum of each call kind [us].
+    """
+    from hexrun import Stabiliser, load, load_runtime_config
+
+    cache = load(artefact)
+    stab = Stabiliser(cache, load_runtime_config(DEFAULT_CONFIG))
+    rng = np.random.default_rng(0)
+    n = len(cache.cycle_q)
+    joints_us: list[float] = []
+    imu_us: list[float] = []
+    kinds: dict[str, int] = {}
+    t_imu = 0.0
+    level = (1.0, 0.0, 0.0, 0.0)
+    for i in range(int(seconds * 35)):
+        t = (i + 1) / 35
+        while t_imu + 0.01 <= t:
+            t_imu += 0.01
+            t0 = time.perf_counter()
+            d = stab.on_imu(t_imu, level)
+            imu_us.append((time.perf_counter() - t0) * 1e6)
+        q = cache.cycle_q[int((t % 1.0) * n) % n] + rng.normal(0.0, 0.002, cache.nq)
+        t0 = time.perf_counter()
+        d = stab.on_joints(t, q)
+        joints_us.append((time.perf_counter() - t0) * 1e6)
+        kinds[d.kind.value] = kinds.get(d.kind.value, 0) + 1
+    stab.close()
+    warm_j, warm_i = joints_us[35:], imu_us[100:]
+    return {
+        "calls": {"joints": len(joints_us), "imu": len(imu_us)}, "decisions": kinds,
+        "stable_tick_us": {"median": float(np.median(warm_j)), "p99": _pct(warm_j, 99),
+                           "max": float(np.max(warm_j))},
+        "imu_call_us": {"median": float(np.median(warm_i)), "p99": _pct(warm_i, 99),
+                        "max": float(np.max(warm_i))},
+        "targets_us": {"median": 50.0, "p99": 250.0},
+        "list_sets": len(stab.stable_list),
+    }
+
+
+def _print_tick(tick: dict[str, Any]) -> None:
+    s, m = tick["stable_tick_us"], tick["imu_call_us"]
+    print(f"stable tick (joints: checks + detection + Algorithm 1): median {s['median']:.1f} us, "
+          f"p99 {s['p99']:.1f} us, max {s['max']:.1f} us (targets median <= 50, p99 <= 250)")
+    print(f"IMU call (checks + detection): median {m['median']:.1f} us, p99 {m['p99']:.1f} us, "
+          f"max {m['max']:.1f} us; decisions {tick['decisions']}")
+
+
+def main(artefact: str | Path = DEFAULT_ARTEFACT) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    sections: dict[str, Any] = {
+        "stable_tick": bench_stable_tick(artefact),
+        "recovery": bench_recovery(artefact),
+        "import_load_memory": bench_import_load_memory(artefact),
+    }
+    _print_tick(sections["stable_tick"])
+    print()
+    _print_recovery(sections["recovery"])
+    print()
+    _print_import(sections["import_load_memory"])
+    payload = {"machine": machine(), "artefact": str(artefact), **sections,
+               "seconds": time.perf_counter() - t0}
+    path = write_json("runtime.json", payload)
+    print(f"\nwrote {path}")
+    return payload
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:2])

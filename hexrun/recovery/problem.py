@@ -1,0 +1,277 @@
+"""The recovery problem as plain data: where the robot is, where to go, which states are valid.
+
+A slip is detected when the measured configuration c_current (joints from the servos,
+roll and pitch from the IMU) is outside M_constr. Recovery plans a joint-space path from
+c_current to a cached stable configuration c_stable (Algorithm 2, *findStablePath*). The
+start is outside M_constr by definition, so "valid = inside M_constr" would reject the
+start itself; the rule below admits it and only forbids getting worse.
+
+Anchored orientation. Planning needs the body orientation of configurations that were
+never measured, so it is predicted from the support plane (:meth:`ConstraintMap.predict`).
+The prediction and the IMU disagree (slope, compliance, the slip itself), and only the
+measurement is trusted at the start. The orientation used for a state q is therefore the
+prediction *anchored* to the measurement::
+
+    (roll, pitch)(q) = predicted(q) + orientation_offset,
+    orientation_offset = measured(start) - predicted(start)                 [rad]
+
+so the start is evaluated exactly as the detector saw it; the foot tips in L are recomputed
+with the anchored angles (:func:`~hexrun.constraints.rotate_to_local`).
+
+Scalar violation w.r.t. M_constr (outer cuboids D and Theta) in the problem's mode::
+
+    V(q) = sum_legs dist(tip_leg(q), outer cuboid)                 [m]   (modes tips, both)
+         + angle_scale * (roll excess + pitch excess)               [m]   (modes orientation, both)
+
+with ``angle_scale`` = mean |z| of the cuboid centres in L (the nominal body height,
+~0.35 m, so 1 deg of tilt weighs like ~6 mm of tip error). V = 0 exactly on M_constr.
+
+VALIDITY RULE. A state q is valid iff
+  (a) lower <= q <= upper (joint limits; NaN is never valid),
+  (b) the model predicts a resting support (``support.stable``), unless the start itself
+      has none (then (b) is dropped: the prediction is not usable there),
+  (c) V(q) <= V(start) + 1e-9: the path never gets further from M_constr than the start.
+The start is valid by construction (unless outside the joint limits or NaN); c_stable, in
+M_stable under the prediction, is valid whenever the anchoring does not push it out.
+
+GOAL. The planner connects to the state c_stable exactly. :func:`in_stable_anchored` says
+whether a state is in M_stable (inner cuboids, Theta, support) under the anchored
+orientation -- what the detector is expected to see after executing the path.
+
+Nothing here imports OMPL: tests can check a problem without running a planner.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexrun.config import MODES
+from hexrun.constraints import ConstraintMap, TaskState, rotate_to_local
+from hexrun.errors import RecoveryError
+from hexrun.support import Support
+
+_CHUNK = 1024  # configurations per vectorised pass (as ConstraintMap.predict)
+VIOLATION_SLACK = 1e-9
+"""[m] tolerance of rule (c): V(q) <= V(start) + VIOLATION_SLACK."""
+
+
+
+@dataclass(frozen=True)
+class RecoveryProblem:
+    """One recovery query (see the module docstring for the validity rule).
+
+    Attributes:
+        start: (nq,) the measured configuration c_current [rad] (may be non-finite: a
+            broken reading gives a problem whose start is invalid).
+        goal: (nq,) c_stable [rad].
+        lower, upper: (nq,) joint limits [rad].
+        orientation_offset: (2,) measured minus predicted (roll, pitch) at the start [rad].
+        start_violation: V(start) [m].
+        start_supported: the model predicts a resting support at the start; when False,
+            rule (b) is not applied.
+        mode: "tips", "orientation" or "both".
+        check_step: largest joint-space distance between checked states on an edge [rad].
+        angle_scale: weight of the angle excess in V [m/rad].
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    orientation_offset: np.ndarray
+    start_violation: float
+    start_supported: bool
+    mode: str
+    check_step: float
+    angle_scale: float
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise RecoveryError(f"mode {self.mode!r}: expected one of {', '.join(MODES)}")
+        nq = np.asarray(self.start).reshape(-1).shape[0]
+        for name, shape in (("start", (nq,)), ("goal", (nq,)), ("lower", (nq,)),
+                            ("upper", (nq,)), ("orientation_offset", (2,))):
+            arr = np.array(getattr(self, name), dtype=np.float64)
+            if arr.shape != shape:
+                raise RecoveryError(f"{name} has shape {arr.shape}, expected {shape}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        if not (np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper))
+                and np.all(self.lower <= self.upper)):
+            raise RecoveryError("joint limits must be finite with lower <= upper")
+        for name in ("check_step", "angle_scale"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > 0):
+                raise RecoveryError(f"{name} = {v!r}: expected a finite value > 0")
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "start_violation", float(self.start_violation))
+        object.__setattr__(self, "start_supported", bool(self.start_supported))
+
+    @property
+    def nq(self) -> int:
+        """Joints per configuration."""
+        return int(self.start.shape[0])
+
+
+def angle_scale_of(cmap: ConstraintMap) -> float:
+    """Mean |z| of the cuboid centres in L: the nominal body height [m], used as [m/rad]."""
+    return float(np.mean(np.abs(cmap.constraints.centres_in_local[:, 2])))
+
+
+def build_recovery_problem(
+    cmap: ConstraintMap,
+    q_current: np.ndarray,
+    roll_measured: float,
+    pitch_measured: float,
+    c_stable: np.ndarray,
+    *,
+    check_step: float,
+    mode: str | None = None,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+) -> RecoveryProblem:
+    """The recovery problem from a measurement to a stable configuration.
+
+    Args:
+        cmap: the constraint map (model, cuboids, Theta).
+        q_current: (nq,) measured joints c_current [rad].
+        roll_measured, pitch_measured: IMU orientation of B about L [rad].
+        c_stable: (nq,) the target, normally a point of P [rad].
+        check_step: edge-check spacing [rad]; use the artefact's ``build["check_step_rad"]``.
+        mode: constraints of V (default: the cmap's mode).
+        lower, upper: (nq,) joint limits [rad] (default: the model's).
+
+    Raises:
+        RecoveryError: wrong shapes or parameters. Non-finite measurements are accepted
+            (the start is then invalid and the planner says so).
+    """
+    model = cmap.model
+    q = np.asarray(q_current, dtype=np.float64).reshape(-1)
+    goal = np.asarray(c_stable, dtype=np.float64).reshape(-1)
+    if q.shape != (model.nq,) or goal.shape != (model.nq,):
+        raise RecoveryError(f"q_current {q.shape} and c_stable {goal.shape} must both have "
+                            f"shape ({model.nq},)")
+    pred = anchored_state(cmap, q[None], np.zeros(2))  # the model's prediction
+    offset = np.array([float(roll_measured) - float(pred.roll[0]),
+                       float(pitch_measured) - float(pred.pitch[0])])
+    draft = RecoveryProblem(
+        start=q, goal=goal,
+        lower=model.lower if lower is None else lower,
+        upper=model.upper if upper is None else upper,
+        orientation_offset=offset, start_violation=0.0,
+        start_supported=bool(pred.support.stable[0]),
+        mode=cmap.constraints.mode if mode is None else mode,
+        check_step=check_step, angle_scale=angle_scale_of(cmap),
+    )
+    v0 = float(violation_scalar(cmap, draft, q[None])[0])
+    return dataclasses.replace(draft, start_violation=v0)
+
+
+def anchored_state(cmap: ConstraintMap, Q: np.ndarray, orientation_offset: np.ndarray
+                   ) -> TaskState:
+    """f_C^T of a batch with the anchored orientation: Q (n, nq) -> TaskState (n states).
+
+    The support is the model's prediction, as in :meth:`ConstraintMap.predict` (including its
+    ``min_margin``); roll and pitch are the prediction plus ``orientation_offset`` (2,) [rad];
+    the tips are rotated into L once, with the anchored angles.
+    """
+    Q = np.asarray(Q, dtype=np.float64).reshape(-1, cmap.model.nq)
+    if Q.shape[0] > _CHUNK:
+        parts = [anchored_state(cmap, Q[i:i + _CHUNK], orientation_offset)
+                 for i in range(0, Q.shape[0], _CHUNK)]
+        support = Support(*(np.concatenate(f) for f in zip(*(p.support for p in parts),
+                                                               strict=True)))
+        return TaskState(*(np.concatenate([getattr(p, name) for p in parts])
+                           for name in ("tips_in_local", "roll", "pitch")), support)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        tips_in_body, com = cmap.model.tips_and_com(Q)
+        # the same prediction as ConstraintMap.predict, without its rotation into L
+        sup = cmap.support.predict(tips_in_body, com, with_margin=cmap.min_margin > 0)
+        if cmap.min_margin > 0:
+            sup = sup._replace(stable=sup.stable & (sup.margin >= cmap.min_margin))
+        roll = sup.roll + orientation_offset[0]
+        pitch = sup.pitch + orientation_offset[1]
+        tips = rotate_to_local(tips_in_body, roll, pitch)
+    return TaskState(tips, roll, pitch, sup)
+
+
+def _scalar(cmap: ConstraintMap, state: TaskState, mode: str, angle_scale: float,
+            *, inner: bool) -> np.ndarray:
+    viol = cmap.constraints.violation(state, inner=inner)
+    v = np.zeros(viol.tips.shape[0])
+    if mode != "orientation":
+        v += viol.tips.sum(axis=1)
+    if mode != "tips":
+        v += angle_scale * viol.angles.sum(axis=1)
+    return v
+
+
+def violation_scalar(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray
+                     ) -> np.ndarray:
+    """V(q) of a batch Q (n, nq) w.r.t. M_constr under the anchored orientation -> (n,) [m].
+
+    NaN for non-finite configurations.
+    """
+    state = anchored_state(cmap, Q, problem.orientation_offset)
+    with np.errstate(invalid="ignore"):
+        v = _scalar(cmap, state, problem.mode, problem.angle_scale, inner=False)
+    Q = np.asarray(Q, dtype=np.float64).reshape(-1, problem.nq)
+    v[~np.all(np.isfinite(Q), axis=1)] = np.nan
+    return v
+
+
+def validity(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray) -> np.ndarray:
+    """The validity rule (module docstring) for a batch Q (n, nq) -> (n,) bool."""
+    Q = np.asarray(Q, dtype=np.float64).reshape(-1, problem.nq)
+    with np.errstate(invalid="ignore"):
+        ok = np.all((problem.lower <= Q) & (problem.upper >= Q), axis=1)  # NaN -> False
+    if not np.any(ok):
+        return ok
+    state = anchored_state(cmap, Q, problem.orientation_offset)
+    with np.errstate(invalid="ignore"):
+        v = _scalar(cmap, state, problem.mode, problem.angle_scale, inner=False)
+        ok &= v <= problem.start_violation + VIOLATION_SLACK  # NaN -> False
+    if problem.start_supported:
+        ok &= state.support.stable
+    return ok
+
+
+def in_stable_anchored(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray
+                       ) -> np.ndarray:
+    """(n,) Q (n, nq) inside M_stable (inner cuboids, Theta, resting support) in the
+    problem's mode, under the anchored orientation."""
+    Q = np.asarray(Q, dtype=np.float64).reshape(-1, problem.nq)
+    state = anchored_state(cmap, Q, problem.orientation_offset)
+    viol = cmap.constraints.violation(state, inner=True)
+    ok = np.all(np.isfinite(Q), axis=1) & state.support.stable
+    if problem.mode != "orientation":
+        ok &= np.all(viol.tips == 0.0, axis=1)
+    if problem.mode != "tips":
+        ok &= np.all(viol.angles == 0.0, axis=1)
+    return ok
+
+
+def edge_states(a: np.ndarray, b: np.ndarray, check_step: float) -> np.ndarray:
+    """States on the segment a -> b (nq,) spaced <= check_step [rad], both ends included:
+    (n + 1, nq) with n = max(1, ceil(|b - a| / check_step))."""
+    d = float(np.linalg.norm(b - a))
+    n = max(1, math.ceil(d / check_step)) if math.isfinite(d) else 1
+    t = np.linspace(0.0, 1.0, n + 1)[:, None]
+    Q = a + t * (b - a)
+    Q[0], Q[-1] = a, b  # exactly the ends (a + 1 * (b - a) may round; NaN must not spread)
+    return Q
+
+
+def path_states(path: np.ndarray, check_step: float) -> np.ndarray:
+    """Every state checked on a path (m, nq) at check_step: the vertices and the edge states
+    between them, in order -> (k, nq)."""
+    path = np.asarray(path, dtype=np.float64)
+    if len(path) == 1:
+        return path.copy()
+    parts = [edge_states(path[i], path[i + 1], check_step)[:-1] for i in range(len(path) - 1)]
+    parts.append(path[-1:])
+    return np.concatenate(parts)

@@ -1,0 +1,81 @@
+"""Sensor samples as the robot delivers them: validation and the IMU's roll and pitch.
+
+The two streams arrive at their own rates (joints ~35 Hz, IMU ~100 Hz) with their own
+timestamps. A sample is accepted only if its time is finite and later than the previous
+sample of the same stream, and its values are finite and plausible; otherwise it is
+refused with a reason and the previous sample stays in force.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Reading(NamedTuple):
+    """A validated sample: ``t`` [s] and ``value`` (joints (nq,) [rad] or (roll, pitch)
+    [rad]); ``reason`` is empty when accepted."""
+
+    t: float
+    value: np.ndarray | tuple[float, float] | None
+    reason: str
+
+
+def roll_pitch_from_quaternion(w: float, x: float, y: float, z: float) -> tuple[float, float]:
+    """Roll and pitch [rad] of the body from its unit orientation quaternion in a
+    gravity-aligned world frame (Z-Y-X Euler angles, yaw dropped), the convention of
+    :mod:`hexrun.constraints`: R_local_body = Ry(pitch) Rx(roll)."""
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    pitch = math.asin(max(-1.0, min(1.0, s)))
+    return roll, pitch
+
+
+def check_time(t: object, last: float) -> tuple[float, str]:
+    """A stream timestamp: finite and strictly later than ``last``."""
+    try:
+        tf = float(t)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan, f"timestamp {t!r} is not a number"
+    if not math.isfinite(tf):
+        return tf, f"timestamp {tf} is not finite"
+    if tf <= last:
+        return tf, f"timestamp {tf:.6f} s is not after the previous sample ({last:.6f} s)"
+    return tf, ""
+
+
+def check_joints(q: object, lower: np.ndarray, upper: np.ndarray, slack: float = 0.0) -> Reading:
+    """Joint angles [rad]: the right length, finite, within [lower - slack, upper + slack]."""
+    try:
+        arr = np.array(q, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return Reading(math.nan, None, "joint sample is not numeric")
+    if arr.shape != lower.shape:
+        return Reading(math.nan, None,
+                       f"joint sample has {arr.size} values, expected {lower.size}")
+    lo, hi = (lower - slack, upper + slack) if slack else (lower, upper)
+    if ((arr >= lo) & (arr <= hi)).all():  # NaN fails both: one test
+        return Reading(math.nan, arr, "")
+    if not np.all(np.isfinite(arr)):
+        return Reading(math.nan, None, "joint sample has NaN or inf")
+    out = (arr < lo) | (arr > hi)
+    if np.any(out):
+        j = int(np.flatnonzero(out)[0])
+        return Reading(math.nan, None, f"joint {j} at {arr[j]:.3f} rad is beyond its limits")
+    return Reading(math.nan, arr, "")
+
+
+def check_quaternion(quat: object, tolerance: float = 0.1) -> Reading:
+    """IMU orientation (w, x, y, z): finite, norm within 1 +- ``tolerance`` (renormalised)."""
+    try:
+        w, x, y, z = (float(v) for v in quat)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        return Reading(math.nan, None, "IMU sample is not a 4-element quaternion")
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(norm):
+        return Reading(math.nan, None, "IMU quaternion has NaN or inf")
+    if abs(norm - 1.0) > tolerance:
+        return Reading(math.nan, None, f"IMU quaternion norm {norm:.3f} is not 1")
+    return Reading(math.nan, roll_pitch_from_quaternion(w / norm, x / norm, y / norm, z / norm), "")

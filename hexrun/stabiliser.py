@@ -1,0 +1,292 @@
+"""The stabiliser: what the robot's control loop calls on every sensor update.
+
+Each call (:meth:`Stabiliser.on_joints`, :meth:`Stabiliser.on_imu`,
+:meth:`Stabiliser.on_path_done`) returns a :class:`Decision`:
+
+- ``continue``: the measured state is inside M_constr; keep walking (Algorithm 1 ran);
+- ``recover``: execute ``path`` at ``times`` (a new plan when ``plan_id`` changes; the same
+  plan is repeated while it is being executed);
+- ``hold``: keep the current pose; no plan yet (a planning attempt failed, the next
+  candidate is tried on the next call);
+- ``resume``: back inside M_constr after a recovery; continue the gait from ``phase``;
+- ``fault``: sensors missing, stale or invalid (or an internal error); hold the pose.
+
+Detection (paper, section 2.2) tests the latest joint angles with the latest IMU roll and
+pitch against M_constr in the configured mode. Algorithm 1 adds a set to the list A for
+every new joint sample while the robot is stable. Algorithm 2 walks A's candidates in
+order, plans from c_current to each with RRT-Connect (one attempt per call, each within
+its time budget), hands out the path and re-checks after it has been executed, until the
+state is inside M_constr again. A call never raises.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexrun.artefact.cache import StableCache
+from hexrun.config import RuntimeConfig
+from hexrun.constraints import ConstraintMap
+from hexrun.events import EventLog
+from hexrun.recovery.ompl_planner import RecoveryPlanner
+from hexrun.recovery.problem import build_recovery_problem
+from hexrun.recovery.trajectory import densify, time_parameterise
+from hexrun.sensing import check_joints, check_quaternion, check_time
+from hexrun.stable_list import Candidate, StableList
+
+
+class Kind(enum.StrEnum):
+    """What the control loop should do."""
+
+    CONTINUE = "continue"
+    RECOVER = "recover"
+    HOLD = "hold"
+    RESUME = "resume"
+    FAULT = "fault"
+
+
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """One answer to the control loop.
+
+    Attributes:
+        kind: see :class:`Kind`. t: the time of the call [s].
+        path: (m, nq) joint path to execute [rad] (``recover``), starting at c_current.
+        times: (m,) time of each path state from the start of execution [s].
+        plan_id: increases with every new plan.
+        phase: gait phase in [0, 1) to resume from (``resume``).
+        reason: why (``hold``, ``fault``) or what (``recover``).
+    """
+
+    kind: Kind
+    t: float
+    path: np.ndarray | None = None
+    times: np.ndarray | None = None
+    plan_id: int = 0
+    phase: float | None = None
+    reason: str = ""
+
+
+class _Mode(enum.Enum):
+    WALKING = 1
+    RECOVERING = 2
+    EXECUTING = 3
+    SETTLING = 4
+
+
+_JOINT_SLACK = 0.05  # [rad] beyond the URDF limits a reading is implausible
+
+
+class Stabiliser:
+    """Slip detection, the stable list (Algorithm 1) and recovery (Algorithm 2).
+
+    Args:
+        cache: the loaded artefact (:func:`hexrun.load`).
+        config: run-time parameters (mode, r, k, list length, budget, speeds, seed).
+        log: event log (default: in memory only).
+    """
+
+    def __init__(self, cache: StableCache, config: RuntimeConfig | None = None, *,
+                 log: EventLog | None = None) -> None:
+        self.cache = cache
+        self.config = cfg = config or RuntimeConfig()
+        self.log = log or EventLog()
+        base = cache.cmap
+        self.cmap = ConstraintMap(cache.model, cache.constraints.with_mode(cfg.mode),
+                                  base.support.contact_tol, base.min_margin)
+        self._rng = np.random.default_rng(cfg.seed)
+        self.stable_list = StableList(cache.index, cache.points, cfg.radius, cfg.k,
+                                      cfg.list_length, self._rng)
+        self._check_step = float(cache.build.get("check_step_rad", 0.003))
+        self._planner = RecoveryPlanner(self.cmap, seed=cfg.seed,
+                                        straight_line_first=cfg.straight_line_first)
+        self._lower = np.asarray(cache.model.lower) - _JOINT_SLACK  # plausible readings
+        self._upper = np.asarray(cache.model.upper) + _JOINT_SLACK
+        self._q: np.ndarray | None = None
+        self._t_joints = -math.inf
+        self._rp: tuple[float, float] | None = None
+        self._t_imu = -math.inf
+        self._new_joints = False
+        self._mode = _Mode.WALKING
+        self._candidates: Iterator[Candidate] | None = None
+        self._plan: Decision | None = None
+        self._plan_id = 0
+        self._t_detect = math.nan
+        self._t_done = math.nan
+        self._attempts = 0
+
+    # ------------------------------------------------------------------ sensor inputs
+    def on_joints(self, t: float, q: object) -> Decision:
+        """A joint-angle sample (nq,) [rad] taken at ``t`` [s]."""
+        try:
+            tf, why = check_time(t, self._t_joints)
+            if why:
+                return self._fault(tf, f"joints: {why}")
+            reading = check_joints(q, self._lower, self._upper)
+            if reading.reason:
+                return self._fault(tf, f"joints: {reading.reason}")
+            self._q, self._t_joints, self._new_joints = reading.value, tf, True  # type: ignore[assignment]
+            return self._tick(tf)
+        except Exception as exc:  # never into the control loop
+            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+
+    def on_imu(self, t: float, quaternion: object) -> Decision:
+        """An IMU orientation sample, quaternion (w, x, y, z) of B in a gravity-aligned frame."""
+        try:
+            tf, why = check_time(t, self._t_imu)
+            if why:
+                return self._fault(tf, f"IMU: {why}")
+            reading = check_quaternion(quaternion)
+            if reading.reason:
+                return self._fault(tf, f"IMU: {reading.reason}")
+            self._rp, self._t_imu = reading.value, tf  # type: ignore[assignment]
+            return self._tick(tf)
+        except Exception as exc:
+            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+
+    def on_imu_roll_pitch(self, t: float, roll: float, pitch: float) -> Decision:
+        """An IMU sample given as roll and pitch [rad] (the convention of hexrun)."""
+        cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+        cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+        return self.on_imu(t, (cr * cp, sr * cp, cr * sp, -sr * sp))
+
+    def on_path_done(self, t: float) -> Decision:
+        """The executor finished the last ``recover`` path at ``t`` [s]; re-check next."""
+        try:
+            if self._mode is _Mode.EXECUTING:
+                self._mode = _Mode.SETTLING
+                self._t_done = float(t)
+                self.log.emit(t, "executed", plan_id=self._plan_id)
+            return self._tick(float(t)) if self._q is not None and self._rp is not None else \
+                self._fault(float(t), "waiting for sensors")
+        except Exception as exc:
+            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+
+    # ------------------------------------------------------------------ state machine
+    def _tick(self, t: float) -> Decision:
+        if self._q is None or self._rp is None:
+            return self._fault(t, "waiting for " + ("joints" if self._q is None else "IMU"))
+        if t - self._t_joints > self.config.joint_timeout:
+            return self._fault(t, f"joints stale ({t - self._t_joints:.3f} s old)")
+        if t - self._t_imu > self.config.imu_timeout:
+            return self._fault(t, f"IMU stale ({t - self._t_imu:.3f} s old)")
+        q, (roll, pitch) = self._q, self._rp
+        if self._mode is _Mode.EXECUTING:
+            return self._plan  # type: ignore[return-value]
+        inside = self.cmap.contains_measured(q, roll, pitch)
+        if self._mode is _Mode.WALKING:
+            if inside:
+                if self._new_joints:
+                    self.stable_list.populate(q)
+                    self._new_joints = False
+                return Decision(Kind.CONTINUE, t)
+            self._detect(t, q, roll, pitch)
+        elif self._mode is _Mode.SETTLING:
+            if self._t_joints <= self._t_done or self._t_imu <= self._t_done:
+                return Decision(Kind.HOLD, t, reason="waiting for sensors after the path")
+            if inside:
+                return self._resume(t, q)
+            self.log.emit(t, "still_critical", attempts=self._attempts)
+            self._mode = _Mode.RECOVERING
+        elif inside:  # RECOVERING and the state came back by itself
+            return self._resume(t, q)
+        return self._attempt(t, q, roll, pitch)
+
+    def _detect(self, t: float, q: np.ndarray, roll: float, pitch: float) -> None:
+        state = self.cmap.measured(q, roll, pitch)
+        v = self.cmap.constraints.violation(state, inner=False)
+        mode = self.cmap.constraints.mode
+        legs = [self.cache.model.leg_names[i] for i in np.flatnonzero(v.tips[0] > 0)] \
+            if mode != "orientation" else []
+        angles = [n for n, e in zip(("roll", "pitch"), v.angles[0], strict=True) if e > 0] \
+            if mode != "tips" else []
+        self.log.emit(t, "detected", legs=legs, angles=angles, roll=roll, pitch=pitch,
+                      tip_violation_m=v.tips[0], angle_violation_rad=v.angles[0],
+                      sets_in_list=len(self.stable_list))
+        self._mode = _Mode.RECOVERING
+        self._t_detect = t
+        self._attempts = 0
+        self._candidates = self.stable_list.candidates()
+
+    def _next_candidate(self, t: float, q: np.ndarray) -> Candidate:
+        candidate = next(self._candidates, None) if self._candidates is not None else None
+        if candidate is None:  # A exhausted (or empty): fall back to P around c_current
+            self.log.emit(t, "list_exhausted", sets_in_list=len(self.stable_list))
+            self._candidates = self._fallback(q)
+            candidate = next(self._candidates)
+        return candidate
+
+    def _fallback(self, q: np.ndarray) -> Iterator[Candidate]:
+        """Points of P nearest c_current (radius doubling), then the walk of A again."""
+        for scale in (1.0, 2.0, 4.0, 8.0):
+            near = self.cache.index.query_radius(q, self.config.radius * scale)
+            if len(near) >= self.config.k:
+                d = np.linalg.norm(self.cache.points[near] - q, axis=1)
+                for j, i in enumerate(near[np.argsort(d)][: self.config.k]):
+                    yield Candidate(self.cache.points[i], -1, j, True)
+                break
+        yield from self.stable_list.candidates()
+        yield from self._fallback(q)
+
+    def _attempt(self, t: float, q: np.ndarray, roll: float, pitch: float) -> Decision:
+        candidate = self._next_candidate(t, q)
+        self._attempts += 1
+        t0 = time.perf_counter()
+        problem = build_recovery_problem(self.cmap, q, roll, pitch, candidate.q,
+                                         check_step=self._check_step)
+        result = self._planner.plan(problem, self.config.plan_budget)
+        fields = {"attempt": self._attempts, "set_age": candidate.set_age,
+                  "member": candidate.member, "from_cloud": candidate.from_cloud,
+                  "status": result.status, "plan_time_s": result.plan_time,
+                  "states_checked": result.states_checked}
+        if result.status != "solved" or result.path is None:
+            self.log.emit(t, "attempt", **fields, message=result.message)
+            return Decision(Kind.HOLD, t, reason=f"attempt {self._attempts}: {result.status}")
+        path = densify(self.cache.model, result.path, self.config.path_tip_step)
+        times = time_parameterise(path, self.config.joint_speed)
+        self._plan_id += 1
+        self.log.emit(t, "attempt", **fields, path_states=len(path),
+                      path_length_rad=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+                      duration_s=float(times[-1]), call_time_s=time.perf_counter() - t0)
+        self._plan = Decision(Kind.RECOVER, t, path=path, times=times, plan_id=self._plan_id,
+                              reason=f"attempt {self._attempts}")
+        self._mode = _Mode.EXECUTING
+        return self._plan
+
+    def _resume(self, t: float, q: np.ndarray) -> Decision:
+        d = np.linalg.norm(self.cache.cycle_q - q, axis=1)
+        phase = float(self.cache.cycle_phase[int(np.argmin(d))])
+        t_rec = t - self._t_detect
+        self.log.emit(t, "resumed", t_rec_s=t_rec, attempts=self._attempts, phase=phase)
+        self._mode = _Mode.WALKING
+        self._candidates = None
+        self._new_joints = False
+        return Decision(Kind.RESUME, t, phase=phase, reason=f"t_rec {t_rec:.3f} s")
+
+    def _fault(self, t: float, reason: str) -> Decision:
+        self.log.emit(t if math.isfinite(t) else math.nan, "fault", reason=reason)
+        return Decision(Kind.FAULT, t, reason=reason)
+
+    # ------------------------------------------------------------------ housekeeping
+    @property
+    def recovering(self) -> bool:
+        """True from a detection until the gait resumes."""
+        return self._mode is not _Mode.WALKING
+
+    def close(self) -> None:
+        """Release the planner's OMPL objects and the log file."""
+        self._planner.close()
+        self.log.close()
+
+
+def _finite_or_nan(t: object) -> float:
+    try:
+        tf = float(t)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+    return tf if math.isfinite(tf) else math.nan

@@ -1,0 +1,98 @@
+"""The list A of stable-configuration sets (paper, Algorithm 1) and its Algorithm 2 order.
+
+While the robot is stable, every new configuration c_current adds one set to A: up to k
+points of P drawn at random from those within radius r of c_current (``samplePointcloud``
+and ``randomSelect``), followed by c_current itself (``P^k.append(c_current)``). A keeps
+only the newest ``max_sets`` sets in a preallocated ring buffer, so memory is constant
+however long the robot walks.
+
+Recovery (Algorithm 2) walks the sets newest first and, within a set, the members in
+order. Note: the paper's Algorithm 2 moves to the previous set when ``setIndex = k``,
+which would never reach the appended c_current (index k of a set of k + 1). We try every
+member, the appended c_current last: it is a configuration the robot actually held inside
+M_constr.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import NamedTuple
+
+import numpy as np
+
+from hexrun.index import KDIndex
+
+
+class Candidate(NamedTuple):
+    """A configuration to recover to: ``q`` (nq,) [rad], which set (0 = newest when the
+    walk started) and which member of it; ``from_cloud`` is False for an appended
+    c_current."""
+
+    q: np.ndarray
+    set_age: int
+    member: int
+    from_cloud: bool
+
+
+class StableList:
+    """Bounded list A of stable sets.
+
+    Args:
+        index: KD-tree over the point cloud P.
+        points: (N, nq) the point cloud P [rad].
+        radius: r [rad]. k: points drawn per set. max_sets: sets kept.
+        rng: random generator for randomSelect.
+    """
+
+    def __init__(self, index: KDIndex, points: np.ndarray, radius: float, k: int,
+                 max_sets: int, rng: np.random.Generator) -> None:
+        self._index, self._points = index, points
+        self.radius, self.k, self.max_sets = float(radius), int(k), int(max_sets)
+        self._rng = rng
+        nq = points.shape[1]
+        self._sets = np.zeros((self.max_sets, self.k + 1, nq))  # ring buffer of sets
+        self._sizes = np.zeros(self.max_sets, dtype=np.int64)  # members, c_current included
+        self._head = 0  # slot of the next set
+        self._count = 0  # sets held
+        self.appended = 0  # sets ever appended
+
+    def __len__(self) -> int:
+        return self._count
+
+    def populate(self, q_current: np.ndarray) -> int:
+        """One step of Algorithm 1 for c_current; returns how many points of P were drawn."""
+        near = self._index.query_radius(q_current, self.radius)  # P^i
+        if len(near) > self.k:  # randomSelect(P^i, k): the k smallest of uniform random keys
+            near = near[np.argpartition(self._rng.random(len(near)), self.k - 1)[: self.k]]
+        m = len(near)
+        slot = self._sets[self._head]
+        slot[:m] = self._points[near]
+        slot[m] = q_current  # P^k.append(c_current)
+        self._sizes[self._head] = m + 1
+        self._head = (self._head + 1) % self.max_sets
+        self._count = min(self._count + 1, self.max_sets)
+        self.appended += 1
+        return m
+
+    def newest(self, age: int = 0) -> np.ndarray:
+        """The set ``age`` steps back (0 = newest): (members, nq), a copy."""
+        if not 0 <= age < self._count:
+            raise IndexError(f"set age {age} out of range (list holds {self._count})")
+        slot = (self._head - 1 - age) % self.max_sets
+        return self._sets[slot, : self._sizes[slot]].copy()
+
+    def candidates(self) -> Iterator[Candidate]:
+        """Algorithm 2's order: the newest set first, its members in order, then older sets.
+
+        A snapshot: populating the list while iterating does not change the walk.
+        """
+        snapshot = [self.newest(age) for age in range(self._count)]
+        for age, members in enumerate(snapshot):
+            last = len(members) - 1
+            for j, q in enumerate(members):
+                yield Candidate(q, age, j, j != last)
+
+    def clear(self) -> None:
+        """Forget every set."""
+        self._count = 0
+        self._head = 0

@@ -1,0 +1,198 @@
+"""The robot side of the control loop: what the servos are told at every bus tick.
+
+:class:`GaitExecutor` turns the gait engine and hexrun's decisions into one joint command per
+servo tick (35 Hz on the PhantomX). It is pure numpy: the runner feeds it decisions and asks
+it for commands; it never sees the simulator.
+
+Modes (``ExecutorMode``):
+
+- ``walk``: the tripod gait; the phase clock advances with time, ``q = gait.q(phase)``.
+- ``path``: a ``recover`` decision with a new ``plan_id`` starts a path. The phase clock is
+  paused. The path's states are commanded at their times from the moment the path starts
+  (linear interpolation between states, sampled at the ticks). Once the last state has been
+  commanded and held for ``settle_s`` the path is *done*: :meth:`GaitExecutor.command`
+  reports it once, and the runner calls ``Stabiliser.on_path_done``.
+- ``hold``: ``hold`` and ``fault`` decisions keep the last command (a path being executed
+  is abandoned on ``fault`` only).
+- ``blend``: a ``resume`` decision blends from the last command to ``gait.q(phase)`` over
+  ``blend_s`` with a minimum-jerk profile ``s(u) = 10u^3 - 15u^4 + 6u^5`` (zero velocity and
+  acceleration at both ends), with the phase clock still paused; then ``walk`` continues from
+  that phase.
+
+Times are seconds on the controller's clock; joint arrays are (nq,) [rad] in hexrun order.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexrun.errors import ConfigError, SimulationError
+from hexrun.stabiliser import Decision, Kind
+from hexsim.gait import TripodGait
+
+
+class ExecutorMode(enum.StrEnum):
+    """What the executor is doing (see the module docstring)."""
+
+    WALK = "walk"
+    PATH = "path"
+    HOLD = "hold"
+    BLEND = "blend"
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """Timing of path execution and of the return to the gait.
+
+    Attributes:
+        blend_s: duration of the minimum-jerk blend back to the gait on ``resume`` [s].
+        settle_s: how long the last state of a path is held before the path counts as
+            executed [s] (a Dynamixel reports "moving" until it has arrived; the servos
+            need a few ticks to get there).
+    """
+
+    blend_s: float = 0.4
+    settle_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        for key in ("blend_s", "settle_s"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and 0 <= v <= 5):
+                raise ConfigError(f"executor.{key}", v, "a value in [0, 5] [s]")
+
+
+def min_jerk(u: float) -> float:
+    """0 -> 1 for u in [0, 1] (clipped), zero velocity and acceleration at both ends."""
+    u = min(1.0, max(0.0, u))
+    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+
+
+class GaitExecutor:
+    """Gait, path execution, hold and blend: one joint command per servo tick.
+
+    Args:
+        gait: the tripod gait engine.
+        config: blend and settle times.
+        phase: gait phase at ``t0`` in [0, 1).
+        t0: controller time at which the gait starts [s].
+    """
+
+    def __init__(self, gait: TripodGait, config: ExecutorConfig | None = None, *,
+                 phase: float = 0.0, t0: float = 0.0) -> None:
+        if not (math.isfinite(phase) and 0.0 <= phase < 1.0):
+            raise SimulationError(f"the start phase must be in [0, 1), got {phase!r}")
+        self.gait = gait
+        self.config = config or ExecutorConfig()
+        self.mode = ExecutorMode.WALK
+        self._phase0 = float(phase)  # phase at _t_walk
+        self._t_walk = float(t0)  # when the phase clock (re)started
+        self._last: np.ndarray = gait.q(self._phase0)  # (nq,) last command
+        self._plan_id = 0
+        self._path: np.ndarray | None = None  # (m, nq)
+        self._times: np.ndarray | None = None  # (m,) [s] from the path's start
+        self._t_path = math.nan  # when the current path started [s]
+        self._path_done = False
+        self._blend_from: np.ndarray | None = None
+        self._blend_to: np.ndarray | None = None
+        self._t_blend = math.nan
+        self.paused_s = 0.0  # total time the phase clock has been paused [s]
+        self._t_pause = math.nan
+        self._t_last = float(t0)
+
+    # ------------------------------------------------------------------ decisions
+    @property
+    def phase(self) -> float:
+        """The gait phase at the last command (frozen while not walking; during a blend,
+        the phase the gait will resume from)."""
+        return self._phase_at(self._t_last) if self.mode is ExecutorMode.WALK else self._phase0
+
+    def on_decision(self, d: Decision, t: float) -> None:
+        """Act on one stabiliser decision that takes effect at ``t`` [s].
+
+        ``continue`` changes nothing while walking, and ends a hold caused by a fault (the
+        sensors are back: blend to the gait at the paused phase); ``recover`` with a new
+        ``plan_id`` starts its path at ``t``; ``hold`` keeps the pose; ``fault`` abandons a
+        path and holds; ``resume`` starts the blend back to the gait at ``d.phase``.
+        """
+        if d.kind is Kind.CONTINUE:
+            if self.mode is ExecutorMode.HOLD:
+                self._start_blend(self._phase0, t)
+            return
+        if d.kind is Kind.RECOVER:
+            if d.plan_id != self._plan_id and d.path is not None and d.times is not None:
+                self._pause(t)
+                self._plan_id = d.plan_id
+                self._path = np.asarray(d.path, dtype=float)
+                self._times = np.asarray(d.times, dtype=float)
+                self._t_path = float(t)
+                self._path_done = False
+                self.mode = ExecutorMode.PATH
+            return
+        if d.kind is Kind.RESUME:
+            self._pause(t)
+            self._start_blend(0.0 if d.phase is None else float(d.phase) % 1.0, t)
+            return
+        # HOLD keeps a path that is being executed (the stabiliser re-sends its plan while
+        # executing, so a hold only arrives between plans); FAULT stops everything.
+        if d.kind is Kind.FAULT or self.mode is not ExecutorMode.PATH:
+            self._pause(t)
+            self.mode = ExecutorMode.HOLD
+
+    def command(self, t: float) -> tuple[np.ndarray, bool]:
+        """The joint command (nq,) [rad] for the servo tick at ``t`` [s], and whether the
+        current path has just been executed (True once per path: call ``on_path_done``)."""
+        self._t_last = t
+        done = False
+        if self.mode is ExecutorMode.WALK:
+            self._last = self.gait.q(self._phase_at(t), self._last)
+        elif self.mode is ExecutorMode.PATH:
+            assert self._path is not None and self._times is not None
+            s = t - self._t_path
+            self._last = _interpolate(self._path, self._times, s)
+            if not self._path_done and s >= self._times[-1] + self.config.settle_s:
+                self._path_done = done = True
+        elif self.mode is ExecutorMode.BLEND:
+            assert self._blend_from is not None and self._blend_to is not None
+            blend = self.config.blend_s
+            u = 1.0 if blend <= 0 else (t - self._t_blend) / blend
+            w = min_jerk(u)
+            self._last = (1.0 - w) * self._blend_from + w * self._blend_to
+            if u >= 1.0:
+                self._resume_walk(t)
+        return self._last.copy(), done
+
+    def _start_blend(self, phase: float, t: float) -> None:
+        self._blend_from = self._last.copy()
+        self._blend_to = self.gait.q(phase, self._last)
+        self._phase0 = phase
+        self._t_blend = float(t)
+        self.mode = ExecutorMode.BLEND
+
+    # ------------------------------------------------------------------ the phase clock
+    def _phase_at(self, t: float) -> float:
+        return float(self.gait.phase_at(self._phase0 * self.gait.period + (t - self._t_walk)))
+
+    def _pause(self, t: float) -> None:
+        if self.mode is ExecutorMode.WALK:
+            self._phase0 = self._phase_at(t)
+            self._t_pause = float(t)
+
+    def _resume_walk(self, t: float) -> None:
+        self.paused_s += t - self._t_pause
+        self._t_walk = float(t)
+        self.mode = ExecutorMode.WALK
+
+
+def _interpolate(path: np.ndarray, times: np.ndarray, s: float) -> np.ndarray:
+    """The path (m, nq) at time ``s`` [s] from its start: linear between states, clamped."""
+    if s <= times[0]:
+        return path[0].copy()
+    if s >= times[-1]:
+        return path[-1].copy()
+    j = int(np.searchsorted(times, s, side="right"))  # times[j-1] <= s < times[j]
+    a = (s - times[j - 1]) / (times[j] - times[j - 1])
+    return (1.0 - a) * path[j - 1] + a * path[j]

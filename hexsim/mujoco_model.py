@@ -1,0 +1,265 @@
+"""The simulated robot: the project's URDF as a MuJoCo model on a level floor.
+
+The model is compiled from the same URDF file hexrun reads (no second description of the
+robot), then edited through ``mujoco.MjSpec``:
+
+- a free joint on the base link (the URDF's base is fixed to the world);
+- a level floor plane and, optionally, a thin low-friction plate (:mod:`hexsim.slip_plate`);
+- rubber-like friction on the sphere feet, with contact ``priority`` 1 (the plate has 2, so a
+  foot on the plate really gets the plate's friction);
+- elliptic friction cones with a high ``impratio``: MuJoCo's soft contacts otherwise let
+  loaded stance feet creep by millimetres per stance;
+- one position servo per hexrun joint, modelled on the Dynamixel AX-18A: torque limited to
+  the URDF's ``effort``, a proportional gain like the AX's compliance slope, no derivative
+  term, and a back-EMF damping ``effort / velocity`` on the joint so that a saturated servo
+  cannot exceed the URDF's ``velocity`` (the motor's torque-speed line);
+- an IMU site on the base link with ``framequat`` and ``gyro`` sensors;
+- the implicitfast integrator.
+
+:func:`build_sim` returns a :class:`hexsim.sim.Sim` (re-exported here with the geom, site
+and sensor names) that runs the compiled model.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hexrun.config import HexstabConfig
+from hexrun.errors import ConfigError, SimulationError
+from hexrun.robot import Robot, build_robot
+from hexsim.sim import BASE_JOINT as BASE_JOINT
+from hexsim.sim import FLOOR_GEOM as FLOOR_GEOM
+from hexsim.sim import IMU_GYRO_SENSOR as IMU_GYRO_SENSOR
+from hexsim.sim import IMU_QUAT_SENSOR as IMU_QUAT_SENSOR
+from hexsim.sim import IMU_SITE as IMU_SITE
+from hexsim.sim import FootContacts as FootContacts
+from hexsim.sim import ImuReading as ImuReading
+from hexsim.sim import Sim as Sim
+from hexsim.sim import roll_pitch_from_quat as roll_pitch_from_quat
+from hexsim.slip_plate import PlateConfig, add_plate
+
+_ROBOT_BIT, _GROUND_BIT = 1, 2  # contype/conaffinity bits
+_FOOT_PRIORITY, _PLATE_PRIORITY = 1, 2
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation parameters (the robot itself comes from the URDF and the hexstab config).
+
+    Attributes:
+        timestep: physics step [s].
+        foot_friction: sliding friction of the feet (rubber on a dry floor) [-]; the floor
+            uses the same value.
+        foot_condim: contact dimensionality of the feet (3: sliding friction only; 4, 6 add
+            torsional and rolling friction).
+        cone: "elliptic" or "pyramidal" friction cones.
+        impratio: frictional-to-normal impedance ratio (elliptic cones); high values stop creep.
+        noslip_iterations: MuJoCo's noslip post-processing iterations (0: off; removes the
+            remaining creep at about 40 % more cost per step).
+        kp: servo stiffness [N m/rad]. The AX-18A's default compliance slope (32 units of
+            0.29 deg, about 0.16 rad) reaches its 1.8 N m stall torque: about 11 N m/rad.
+        kv: servo derivative gain [N m s/rad] (the AX is proportional-only: 0).
+        armature: reflected rotor inertia per joint [kg m^2] (a ~1 g cm^2 rotor through the
+            254:1 gearbox is about 0.006).
+        back_emf: joint damping at least ``effort / velocity`` of the URDF limits [N m s/rad],
+            so a saturated servo's speed is capped at the URDF ``velocity`` (AX-18A: 10.2 rad/s).
+        force_limit: servo torque limit [N m]; None uses each joint's URDF ``effort``.
+        plate: the low-friction plate, or None for plain floor.
+        imu_pos: IMU site position in B [m].
+        settle_time: how long :meth:`Sim.reset` lets the robot settle under its servos [s].
+        self_collision: let the robot's links collide with each other (parent-child pairs
+            never do).
+    """
+
+    timestep: float = 0.002
+    foot_friction: float = 0.9
+    foot_condim: int = 3
+    cone: str = "elliptic"
+    impratio: float = 100.0
+    noslip_iterations: int = 0
+    kp: float = 11.0
+    kv: float = 0.0
+    armature: float = 0.006
+    back_emf: bool = True
+    force_limit: float | None = None
+    plate: PlateConfig | None = None
+    imu_pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    settle_time: float = 1.0
+    self_collision: bool = False
+
+    def __post_init__(self) -> None:
+        checks = (
+            ("timestep", 0 < self.timestep <= 0.01, "a value in (0, 0.01] [s]"),
+            ("foot_friction", 0 < self.foot_friction <= 3, "a value in (0, 3]"),
+            ("impratio", self.impratio >= 1, "a value >= 1"),
+            ("kp", self.kp > 0, "a value > 0 [N m/rad]"),
+            ("kv", self.kv >= 0, "a value >= 0 [N m s/rad]"),
+            ("armature", self.armature >= 0, "a value >= 0 [kg m^2]"),
+            ("settle_time", self.settle_time >= 0, "a value >= 0 [s]"),
+        )
+        for key, ok, allowed in checks:
+            value = getattr(self, key)
+            if not (math.isfinite(value) and ok):
+                raise ConfigError(f"sim.{key}", value, allowed)
+        if self.foot_condim not in (3, 4, 6):
+            raise ConfigError("sim.foot_condim", self.foot_condim, "one of 3, 4, 6")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise ConfigError("sim.cone", self.cone, "one of elliptic, pyramidal")
+        if not (isinstance(self.noslip_iterations, int) and self.noslip_iterations >= 0):
+            raise ConfigError("sim.noslip_iterations", self.noslip_iterations, "an integer >= 0")
+        if self.force_limit is not None and not (math.isfinite(self.force_limit)
+                                                 and self.force_limit > 0):
+            raise ConfigError("sim.force_limit", self.force_limit, "None or a value > 0 [N m]")
+        pos = tuple(float(v) for v in self.imu_pos)
+        if len(pos) != 3 or not all(math.isfinite(v) for v in pos):
+            raise ConfigError("sim.imu_pos", self.imu_pos, "three finite numbers [m]")
+        object.__setattr__(self, "imu_pos", pos)
+
+
+def build_sim(config: HexstabConfig, sim: SimConfig | None = None, *,
+              robot: Robot | None = None) -> Sim:
+    """Compile the robot's URDF into a MuJoCo model with floor, servos and IMU.
+
+    Args:
+        config: the hexstab config (URDF, legs, foot frames, nominal stance).
+        sim: simulation parameters (defaults: ``SimConfig()``).
+        robot: the hexrun robot of ``config`` if already built (saves building it again).
+
+    Raises:
+        ConfigError: the config does not describe a buildable robot.
+        SimulationError: MuJoCo cannot load or compile the model, or the URDF lacks what the
+            simulator needs (a base link, named joints, sphere feet at the foot frames).
+    """
+    sim = SimConfig() if sim is None else sim
+    robot = build_robot(config) if robot is None else robot
+    spec = build_spec(config, sim, robot)
+    try:
+        model = spec.compile()
+    except Exception as exc:  # MuJoCo reports compile failures as ValueError
+        raise SimulationError(f"MuJoCo cannot compile the model of {config.robot.urdf_path}: "
+                              f"{exc}") from exc
+    return Sim(model, robot, config, sim)
+
+
+def build_spec(config: HexstabConfig, sim: SimConfig, robot: Robot) -> mujoco.MjSpec:
+    """The edited (uncompiled) MuJoCo spec; see the module docstring for what is added."""
+    rc = config.robot
+    spec = _load_urdf(Path(rc.urdf_path))
+    spec.option.timestep = sim.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if sim.cone == "elliptic"
+                        else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+    spec.option.impratio = sim.impratio
+    spec.option.noslip_iterations = sim.noslip_iterations
+
+    base = spec.body(rc.base_link)
+    if base is None:
+        raise SimulationError(f"the URDF has no body '{rc.base_link}' (bodies: "
+                              f"{', '.join(b.name for b in spec.bodies if b.name)})")
+    if base.parent.name != spec.worldbody.name or base.first_joint() is not None:
+        raise SimulationError(f"base link '{rc.base_link}' must be the URDF's fixed root link")
+    base.add_freejoint(name=BASE_JOINT)
+
+    robot_affinity = _ROBOT_BIT if sim.self_collision else 0
+    for geom in spec.geoms:
+        geom.contype, geom.conaffinity = _ROBOT_BIT, robot_affinity
+    for leg, frame in zip(robot.model.leg_names, rc.foot_frames, strict=True):
+        foot = _foot_geom(spec, frame, leg)
+        foot.name = f"{leg}_foot"
+        foot.priority = _FOOT_PRIORITY
+        foot.condim = sim.foot_condim
+        foot.friction = [sim.foot_friction, 0.02, 0.01]
+    spec.worldbody.add_geom(
+        name=FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 0.05],
+        friction=[sim.foot_friction, 0.02, 0.01], contype=_GROUND_BIT, conaffinity=_ROBOT_BIT)
+    if sim.plate is not None:
+        add_plate(spec, sim.plate, priority=_PLATE_PRIORITY, contype=_GROUND_BIT,
+                  conaffinity=_ROBOT_BIT)
+
+    for name, velocity in zip(robot.model.joint_names, robot.model.velocity_limit, strict=True):
+        _add_servo(spec, name, float(velocity), sim)
+
+    base.add_site(name=IMU_SITE, pos=list(sim.imu_pos), size=[0.01, 0.01, 0.01])
+    spec.add_sensor(name=IMU_QUAT_SENSOR, type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=IMU_SITE)
+    spec.add_sensor(name=IMU_GYRO_SENSOR, type=mujoco.mjtSensor.mjSENS_GYRO,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=IMU_SITE)
+    return spec
+
+
+def _load_urdf(path: Path) -> mujoco.MjSpec:
+    """Parse the URDF with MuJoCo, keeping every link as a body (fusestatic off: the base
+    link and the foot-tip frames must survive) and resolving meshes next to the file."""
+    try:
+        root = ET.fromstring(path.read_text(encoding="utf-8"))
+    except (OSError, ET.ParseError) as exc:
+        raise SimulationError(f"cannot read the URDF {path}: {exc}") from exc
+    ext = root.find("mujoco")
+    if ext is None:
+        ext = ET.SubElement(root, "mujoco")
+    compiler = ext.find("compiler")
+    if compiler is None:
+        compiler = ET.SubElement(ext, "compiler")
+    compiler.set("fusestatic", "false")
+    compiler.set("discardvisual", "true")
+    compiler.attrib.setdefault("meshdir", str(path.parent))
+    try:
+        return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
+    except Exception as exc:  # MuJoCo reports parse failures as ValueError
+        raise SimulationError(f"MuJoCo cannot load the URDF {path}: {exc}") from exc
+
+
+def _foot_geom(spec: mujoco.MjSpec, frame: str, leg: str) -> mujoco.MjsGeom:
+    """The sphere geom centred on the foot frame (in the frame's body or its parent)."""
+    body = spec.body(frame)
+    if body is None:
+        raise SimulationError(f"leg '{leg}': the URDF has no foot frame '{frame}'")
+    candidates = [(g, np.linalg.norm(g.pos)) for g in body.geoms]
+    offset = np.asarray(body.pos)
+    candidates += [(g, np.linalg.norm(np.asarray(g.pos) - offset)) for g in body.parent.geoms]
+    spheres = [(g, dist) for g, dist in candidates if g.type == mujoco.mjtGeom.mjGEOM_SPHERE]
+    if not spheres:
+        raise SimulationError(f"leg '{leg}': no sphere collision geom at foot frame '{frame}'")
+    geom, dist = min(spheres, key=lambda gd: gd[1])
+    if dist > 1e-3:
+        raise SimulationError(f"leg '{leg}': the nearest sphere is {dist * 1000:.1f} mm from "
+                              f"foot frame '{frame}'; the foot-tip frame must be its centre")
+    return geom
+
+
+def _add_servo(spec: mujoco.MjSpec, name: str, velocity: float, sim: SimConfig) -> None:
+    """A position servo on joint ``name`` (see SimConfig for the AX-18A model); ``velocity``
+    is the URDF's velocity limit [rad/s] (MuJoCo's URDF importer does not keep it)."""
+    joint = spec.joint(name)
+    if joint is None or joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+        raise SimulationError(f"joint '{name}' is not a revolute joint of the URDF")
+    effort = float(joint.actfrcrange[1])  # the importer stores the URDF effort here
+    limit = sim.force_limit if sim.force_limit is not None else effort
+    if not limit > 0:
+        raise SimulationError(f"joint '{name}' has no effort limit in the URDF; "
+                              "set SimConfig.force_limit")
+    joint.actfrcrange = [-limit, limit]
+    joint.armature = sim.armature
+    if sim.back_emf:
+        if not (math.isfinite(velocity) and velocity > 0):
+            raise SimulationError(f"joint '{name}' has no velocity limit in the URDF; "
+                                  "set SimConfig.back_emf = False")
+        # damping is a polynomial (array) in MuJoCo 4 and a scalar before; its first entry
+        # is the linear coefficient either way
+        damping = np.atleast_1d(np.array(joint.damping, dtype=float))
+        damping[0] = max(damping[0], limit / velocity)
+        joint.damping = damping if np.ndim(joint.damping) else float(damping[0])
+    actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    actuator.set_to_position(kp=sim.kp, kv=sim.kv)
+    actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    actuator.forcerange = [-limit, limit]
+    lo, hi = (float(v) for v in joint.range)
+    if lo < hi and joint.limited != mujoco.mjtLimited.mjLIMITED_FALSE:
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE  # a servo refuses goals
+        actuator.ctrlrange = [lo, hi]  # beyond its joint limits

@@ -1,0 +1,115 @@
+"""The peer baseline: an IMU levelling PID applied through body posing.
+
+This is what a user of an open-source hexapod controller would switch on instead of
+hexstab: OpenSHC's "IMU posing" runs a PID on the body's roll and pitch measured by the IMU
+and rotates the commanded body pose to keep the body level. It has no slip detection and
+no planning; it acts continuously.
+
+The controller here, at the IMU rate (100 Hz):
+
+- error ``e = (roll, pitch)`` measured by the IMU [rad] (target: level);
+- posing angles ``c = Kp e + Ki integral(e) dt + Kd de/dt`` [rad], the derivative taken on the
+  measurement through a first-order low-pass of time constant ``d_filter_s``;
+- anti-windup: ``c`` is clamped to ``+-limit`` per axis, and the integral only integrates
+  when that does not push a clamped axis further (conditional integration);
+- posing: the gait's foot targets in B are rotated about B's origin,
+  ``tips' = R_local_body(c_roll, c_pitch) @ tips`` (hexrun's ``Ry(pitch) Rx(roll)``). With
+  ``c`` equal to the measured tilt this is exactly the pose that would level the body while the
+  feet stay where they are on the ground (``tips_in_local = R tips_in_body``);
+- the joint command comes from IK of the posed targets every servo tick, warm-started from
+  the previous command; if the posed targets are unreachable the gait's unposed command is
+  used for that tick.
+
+Gains (``PidConfig`` defaults) were tuned on plain floor: see ``docs/experiments.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexrun.constraints import rotation_local_body
+from hexrun.errors import ConfigError, KinematicsError
+from hexrun.model.kinematics import HexapodModel
+
+
+@dataclass(frozen=True)
+class PidConfig:
+    """Gains and limits of the levelling PID (the same for roll and pitch).
+
+    Attributes:
+        kp: proportional gain [rad of posing per rad of tilt].
+        ki: integral gain [1/s].
+        kd: derivative gain [s].
+        limit: largest posing angle per axis [rad] (anti-windup clamp).
+        d_filter_s: time constant of the derivative's low-pass filter [s].
+    """
+
+    kp: float = 0.5
+    ki: float = 4.0
+    kd: float = 0.0
+    limit: float = math.radians(10.0)
+    d_filter_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        for key, lo, hi in (("kp", 0.0, 10.0), ("ki", 0.0, 100.0), ("kd", 0.0, 1.0),
+                            ("limit", 1e-6, math.radians(30.0)), ("d_filter_s", 0.0, 1.0)):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ConfigError(f"pid.{key}", v, f"a value in [{lo:g}, {hi:g}]")
+
+
+class LevellingPid:
+    """Roll/pitch PID through body posing (see the module docstring).
+
+    Args:
+        model: the robot's kinematics (IK of the posed tips).
+        config: gains and limits.
+    """
+
+    def __init__(self, model: HexapodModel, config: PidConfig | None = None) -> None:
+        self.model = model
+        self.config = config or PidConfig()
+        self._integral = np.zeros(2)  # [rad s]
+        self._d_filtered = np.zeros(2)  # [rad/s]
+        self._last_e: np.ndarray | None = None
+        self._last_t = math.nan
+        self.correction = np.zeros(2)  # (roll, pitch) posing angles [rad]
+        self.ik_failures = 0
+
+    def on_imu(self, t: float, roll: float, pitch: float) -> np.ndarray:
+        """Update with one IMU reading at ``t`` [s] (roll, pitch [rad]); the new posing
+        angles (2,) [rad]."""
+        cfg = self.config
+        e = np.array([roll, pitch], dtype=float)
+        if not np.all(np.isfinite(e)):
+            return self.correction.copy()  # a broken reading changes nothing
+        dt = 0.0 if self._last_e is None else max(0.0, t - self._last_t)
+        if dt > 0:
+            rate = (e - self._last_e) / dt
+            a = dt / (cfg.d_filter_s + dt)
+            self._d_filtered += a * (rate - self._d_filtered)
+        unclamped = cfg.kp * e + cfg.ki * (self._integral + e * dt) + cfg.kd * self._d_filtered
+        pushing_out = (np.abs(unclamped) > cfg.limit) & (np.sign(e) == np.sign(unclamped))
+        self._integral += np.where(pushing_out, 0.0, e * dt)
+        c = cfg.kp * e + cfg.ki * self._integral + cfg.kd * self._d_filtered
+        self.correction = np.clip(c, -cfg.limit, cfg.limit)
+        self._last_e, self._last_t = e, float(t)
+        return self.correction.copy()
+
+    def posed_tips(self, tips_in_body: np.ndarray) -> np.ndarray:
+        """The gait's tip targets (L, 3) in B [m] rotated by the posing angles."""
+        R = rotation_local_body(np.array(self.correction[0]), np.array(self.correction[1]))
+        return np.asarray(tips_in_body, dtype=float) @ R.T
+
+    def q(self, tips_in_body: np.ndarray, q_guess: np.ndarray,
+          q_unposed: np.ndarray) -> np.ndarray:
+        """Joint command (nq,) [rad] for the posed targets, IK warm-started at ``q_guess``;
+        ``q_unposed`` (the gait's own command) if the posed targets are unreachable."""
+        try:
+            return self.model.solve_ik(self.posed_tips(tips_in_body), q_guess)
+        except KinematicsError:
+            self.ik_failures += 1
+            return np.array(q_unposed, dtype=float)

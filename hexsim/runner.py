@@ -1,0 +1,379 @@
+"""One closed-loop episode: the simulated robot, its sensor streams and the controller under test.
+
+Timeline of an episode (times on the simulation clock, which restarts after settling):
+
+1. the robot settles under its servos at ``gait.q(0)`` (``Sim.reset``), then stands for
+   ``Scenario.stand_s`` while the controller already receives the sensor streams;
+2. it walks straight with the tripod gait (:class:`~hexsim.executor.GaitExecutor`);
+3. a slip run ends ``window_s + tail_s`` after the slipping foot first touched the plate (or
+   when that foot should have reached it), extended by up to ``max_recovery_s`` while a
+   recovery is still going on; a plain-floor walk ends after ``plain_walk_s``; any run
+   ends at a topple.
+
+The control loop runs at the servo bus ticks (35 Hz). Between ticks, every sensor sample is
+handed to the controller in arrival order. What the controller gets depends on the
+condition:
+
+- ``none``: nothing (the gait runs open loop);
+- ``orientation``, ``tips``, ``both``: hexrun's :class:`~hexrun.stabiliser.Stabiliser` in that
+  mode gets the joint samples (``on_joints``) and the IMU quaternions (``on_imu``), and its
+  decisions drive the executor; it never sees the simulator's state;
+- ``pid``: :class:`~hexsim.pid_levelling.LevellingPid` gets the IMU's roll and pitch and poses
+  the gait's foot targets.
+
+Computing takes time on a robot. Each stabiliser call is timed (wall clock, times
+``Scenario.compute_scale``) on a single simulated CPU that handles one call after another,
+and its decision takes effect at the first servo tick after the call has finished. A
+300 ms planning attempt therefore really lets the robot slip for 300 ms.
+
+Recorded for the metrics, from the simulator (never given to the controller): B's true
+roll and pitch at every IMU instant (100 Hz), topples, and the slipping foot's contact
+with the plate at every tick.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from hexrun.artefact.cache import StableCache
+from hexrun.config import HexstabConfig
+from hexrun.robot import Robot
+from hexrun.stabiliser import Decision, Kind, Stabiliser
+from hexsim.executor import ExecutorConfig, ExecutorMode, GaitExecutor
+from hexsim.gait import TripodGait
+from hexsim.mujoco_model import SimConfig, build_sim
+from hexsim.pid_levelling import LevellingPid, PidConfig
+from hexsim.scenario import (
+    STABILISER_CONDITIONS,
+    Scenario,
+    Trial,
+    footholds_from_walk,
+    landing_times,
+)
+from hexsim.sensors import ImuSample, JointSample, SensorConfig, SensorStreams
+from hexsim.slip_plate import PlateConfig
+
+SERVO_HZ = 35.0
+MODE_CODES = {m: i for i, m in enumerate(ExecutorMode)}
+"""Executor mode -> integer code in :attr:`Episode.tick_mode` (walk 0, path 1, hold 2, blend 3)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """What every episode of an experiment shares (built once per process).
+
+    Attributes:
+        config: the hexstab config (robot, gait, runtime parameters).
+        robot: the robot built from it.
+        cache: the stable-configuration artefact (None when no stabiliser condition runs).
+        scenario: the world.
+        pid: the baseline's gains.
+        executor: blend and settle times.
+        footholds: (L, k, 2) measured footholds on plain floor [m, world], or None.
+    """
+
+    config: HexstabConfig
+    robot: Robot
+    cache: StableCache | None
+    scenario: Scenario = field(default_factory=Scenario)
+    pid: PidConfig = field(default_factory=PidConfig)
+    executor: ExecutorConfig = field(default_factory=ExecutorConfig)
+    footholds: np.ndarray | None = None
+
+    @property
+    def gait(self) -> TripodGait:
+        """The config's tripod gait."""
+        return TripodGait(self.robot, self.config.gait)
+
+    def tripod_of(self, leg: str) -> int:
+        """0 or 1: the tripod ``leg`` belongs to."""
+        return 0 if leg in self.config.gait.tripods[0] else 1
+
+    def plate_for(self, trial: Trial) -> PlateConfig | None:
+        """The plate of ``trial`` centred on its leg's measured foothold plus the offset."""
+        if trial.leg is None:
+            return None
+        if self.footholds is None:
+            raise ValueError("Setup.footholds is needed for slip runs (measure_footholds)")
+        i = self.robot.model.leg_names.index(trial.leg)
+        xy = self.footholds[i, self.scenario.touchdown] + np.asarray(trial.offset)
+        s = self.scenario
+        return PlateConfig(centre=(float(xy[0]), float(xy[1])), size=s.plate_size,
+                           thickness=s.plate_thickness, friction=s.plate_friction)
+
+
+@dataclass
+class Episode:
+    """What one run produced (simulator truth for the metrics, and the controller's log).
+
+    Attributes:
+        trial: the run.
+        plate: its plate (None on plain floor).
+        t_walk: when the gait started [s].
+        t_expected: when the slipping foot should land on the plate (gait timing) [s].
+        t_plate: when it first touched the plate (nan: never) [s].
+        truth: (n, 3) true (t [s], roll [rad], pitch [rad]) at 100 Hz.
+        tick_t, tick_mode, tick_phase: per servo tick: time [s], executor mode code
+            (:data:`MODE_CODES`), gait phase.
+        tips_xy: (n_ticks, 2) the slipping foot in the world [m] (plain floor: (n, L, 2), all).
+        on_plate: (n_ticks,) the slipping foot touches the plate.
+        events: the stabiliser's event log (dicts), plus the runner's "continued" events.
+        recoveries: list of (t_detect, t_continue, attempts) [s, s, -]; t_continue is nan if
+            the gait never continued.
+        toppled: whether it toppled; t_topple its time [s] (nan otherwise).
+        monitor_t: first joint sample outside M_constr in mode both (any condition) [s].
+        pid_ik_failures: PID ticks whose posed targets were unreachable.
+        compute_s: total controller computing time [s, wall].
+        wall_s: wall time of the episode [s].
+        frames: (n_frames, nq_full) qpos at 20 Hz when ``trial.record_frames``.
+    """
+
+    trial: Trial
+    plate: PlateConfig | None
+    t_walk: float
+    t_expected: float
+    t_plate: float = math.nan
+    truth: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    tick_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tick_mode: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+    tick_phase: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tips_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    on_plate: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    events: list[dict[str, Any]] = field(default_factory=list)
+    recoveries: list[tuple[float, float, int]] = field(default_factory=list)
+    toppled: bool = False
+    t_topple: float = math.nan
+    monitor_t: float = math.nan
+    pid_ik_failures: int = 0
+    compute_s: float = 0.0
+    wall_s: float = 0.0
+    frames: np.ndarray | None = None
+
+
+def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) -> Episode:
+    """Run one closed-loop episode (see the module docstring).
+
+    Args:
+        setup: shared config, robot, cache, scenario and footholds.
+        trial: leg (None: plain floor), condition, seed and plate offset.
+        duration_s: walking time of a plain-floor run [s] (default ``plain_walk_s``).
+
+    Raises:
+        SimulationError: the model cannot be built or the simulation diverged.
+        ConfigError: a stabiliser condition without a cache.
+    """
+    wall0 = time.perf_counter()
+    sc = setup.scenario
+    gait = setup.gait
+    plate = setup.plate_for(trial)
+    sim = build_sim(setup.config, SimConfig(plate=plate, kp=sc.servo_kp, foot_friction=sc.floor_friction), robot=setup.robot)
+    sim.reset(gait.q(0.0))
+    streams = SensorStreams(sim, SensorConfig(seed=trial.seed), record_truth=True)
+    loop = _Loop(setup, trial, gait, sc)
+    leg = None if trial.leg is None else setup.robot.model.leg_names.index(trial.leg)
+    t_walk = sc.stand_s
+    t_expected = math.nan if trial.leg is None else t_walk + landing_times(
+        gait.period, setup.tripod_of(trial.leg), sc.touchdown)
+    ep = Episode(trial, plate, t_walk, t_expected)
+    t_end = t_walk + (sc.plain_walk_s if duration_s is None else duration_s) \
+        if trial.leg is None else t_expected + sc.window_s + sc.tail_s
+    t_cap = t_end + (0.0 if trial.leg is None else sc.max_recovery_s)
+    executor = GaitExecutor(gait, setup.executor, phase=0.0, t0=t_walk)
+    loop.executor = executor
+    ticks: list[tuple[float, int, float]] = []
+    tips: list[np.ndarray] = []
+    plate_contact: list[bool] = []
+    frames: list[np.ndarray] = []
+    q_stand = gait.q(0.0)
+    k = 0
+    while True:
+        samples = streams.advance_to((k + 1) / SERVO_HZ)
+        for s in samples:
+            loop.on_sample(s)
+        t = streams.next_joint_time  # the tick this command is written at
+        k += 1
+        if t < t_walk:
+            loop.apply_due(t, walking=False)
+            cmd = q_stand
+        else:
+            loop.apply_due(t, walking=True)
+            cmd, done = executor.command(t)
+            if loop.pid is not None and executor.mode is ExecutorMode.WALK:
+                cmd = loop.pid.q(gait.tips_in_body(executor.phase), loop.last_cmd, cmd)
+            if done:
+                loop.path_done(t)
+        loop.last_cmd = cmd
+        streams.command(cmd)
+        ticks.append((t, MODE_CODES[executor.mode], executor.phase))
+        contacts = sim.foot_contacts()
+        if leg is None:
+            tips.append(sim.tips_in_world()[:, :2])
+        else:
+            tips.append(sim.tips_in_world()[leg, :2])
+            plate_contact.append(bool(contacts.plate[leg]))
+            if plate_contact[-1] and math.isnan(ep.t_plate):
+                ep.t_plate = t
+                t_end = t + sc.window_s + sc.tail_s
+                t_cap = t_end + sc.max_recovery_s
+        if trial.record_frames and k % 2 == 0:  # ~17 Hz
+            frames.append(sim.data.qpos.copy())
+        roll, pitch = sim.roll_pitch()
+        lim = math.radians(sc.topple_deg)
+        if sim.body_touches_floor() or abs(roll) > lim or abs(pitch) > lim:
+            ep.toppled, ep.t_topple = True, t
+            break
+        if t >= t_cap or (t >= t_end and not loop.recovering):
+            break
+    ep.truth = streams.truth()
+    ep.tick_t = np.array([x[0] for x in ticks])
+    ep.tick_mode = np.array([x[1] for x in ticks], dtype=np.int8)
+    ep.tick_phase = np.array([x[2] for x in ticks])
+    ep.tips_xy = np.array(tips)
+    ep.on_plate = np.array(plate_contact, dtype=bool)
+    ep.events = loop.events()
+    ep.recoveries = loop.recoveries
+    ep.monitor_t = loop.monitor_t
+    ep.pid_ik_failures = 0 if loop.pid is None else loop.pid.ik_failures
+    ep.compute_s = loop.compute_s
+    ep.frames = np.array(frames) if trial.record_frames else None
+    loop.close()
+    ep.wall_s = time.perf_counter() - wall0
+    return ep
+
+
+class _Loop:
+    """The controller side of one episode: stabiliser or PID, compute-time model, records."""
+
+    def __init__(self, setup: Setup, trial: Trial, gait: TripodGait, sc: Scenario) -> None:
+        self.robot = setup.robot
+        self.scale = sc.compute_scale
+        self.stab: Stabiliser | None = None
+        self.pid: LevellingPid | None = None
+        if trial.condition in STABILISER_CONDITIONS:
+            if setup.cache is None:
+                from hexrun.errors import ConfigError
+                raise ConfigError("experiment.artefact", None,
+                                  "a cache artefact for the stabiliser conditions")
+            runtime = replace(setup.config.runtime, mode=trial.condition, seed=trial.seed)
+            self.stab = Stabiliser(setup.cache, runtime)
+        elif trial.condition == "pid":
+            self.pid = LevellingPid(setup.robot.model, setup.pid)
+        self.executor: GaitExecutor | None = None
+        self.last_cmd = gait.q(0.0)
+        self.busy_until = 0.0  # the simulated controller CPU is busy until then [s]
+        self.pending: list[tuple[float, Decision]] = []  # (effective time, decision)
+        self.compute_s = 0.0
+        self.recoveries: list[tuple[float, float, int]] = []
+        self._open: float | None = None  # t_detect of the recovery going on
+        self._n_detected = 0
+        self._runner_events: list[dict[str, Any]] = []
+        self._q: np.ndarray | None = None
+        self._rp: tuple[float, float] | None = None
+        self.monitor_t = math.nan
+        self._walking = False
+
+    @property
+    def recovering(self) -> bool:
+        """A recovery has been detected and the gait has not continued yet."""
+        return self._open is not None or (self.stab is not None and self.stab.recovering)
+
+    def _call(self, t_arrival: float, fn: Any, *args: Any) -> None:
+        start = max(self.busy_until, t_arrival)
+        w0 = time.perf_counter()
+        d = fn(*args)
+        spent = (time.perf_counter() - w0) * self.scale
+        self.compute_s += spent
+        self.busy_until = start + spent
+        self.pending.append((self.busy_until, d))
+
+    def on_sample(self, s: JointSample | ImuSample) -> None:
+        if isinstance(s, JointSample):
+            self._q = s.q
+            if self._walking and math.isnan(self.monitor_t) and self._rp is not None \
+                    and not self.robot.cmap.contains_measured(s.q, *self._rp):
+                self.monitor_t = s.t
+            if self.stab is not None:
+                self._call(s.t_arrival, self.stab.on_joints, s.t, s.q)
+        else:
+            self._rp = (s.roll, s.pitch)
+            if self.stab is not None:
+                self._call(s.t_arrival, self.stab.on_imu, s.t, s.quat)
+            elif self.pid is not None and self._walking:
+                self.pid.on_imu(s.t, s.roll, s.pitch)
+
+    def apply_due(self, t: float, *, walking: bool) -> None:
+        """Hand the decisions that are ready by tick ``t`` to the executor."""
+        self._walking = walking
+        due = [d for te, d in self.pending if te <= t]
+        self.pending = [(te, d) for te, d in self.pending if te > t]
+        if not walking or self.executor is None:
+            return  # standing: the stabiliser only learns the sensors
+        for d in due:
+            before = self.executor.mode
+            self.executor.on_decision(d, t)
+            self._open_recovery()
+            if d.kind is Kind.RESUME and before is not ExecutorMode.BLEND:
+                self._close_recovery(t)
+        self._open_recovery()
+
+    def path_done(self, t: float) -> None:
+        if self.stab is not None:
+            self._call(t, self.stab.on_path_done, t)
+
+    def _open_recovery(self) -> None:
+        """Open a recovery at a new "detected" event (one the executor has acted upon)."""
+        if self.stab is None:
+            return
+        detected = self.stab.log.of("detected")
+        if len(detected) > self._n_detected:
+            self._n_detected = len(detected)
+            if self._open is None:
+                self._open = float(detected[-1]["t"])
+
+    def _attempts_since(self, t_detect: float) -> int:
+        assert self.stab is not None
+        return sum(1 for e in self.stab.log.of("attempt") if e["t"] >= t_detect)
+
+    def _close_recovery(self, t: float) -> None:
+        if self._open is None or self.stab is None:
+            return
+        t_detect = self._open
+        attempts = self._attempts_since(t_detect)
+        self.recoveries.append((t_detect, t, attempts))
+        self._runner_events.append({"t": t, "event": "continued", "t_detect": t_detect,
+                                    "t_rec_s": t - t_detect, "attempts": attempts})
+        self._open = None
+
+    def events(self) -> list[dict[str, Any]]:
+        """The stabiliser's log and the runner's "continued" events, in time order; a
+        recovery still open at the end is recorded with t_continue = nan."""
+        if self._open is not None and self.stab is not None:
+            self.recoveries.append((self._open, math.nan, self._attempts_since(self._open)))
+            self._open = None
+        own = list(self.stab.log.events) if self.stab is not None else []
+        return sorted(own + self._runner_events, key=lambda e: float(e["t"]))
+
+    def close(self) -> None:
+        if self.stab is not None:
+            self.stab.close()
+
+
+def measure_footholds(setup: Setup, landings: int | None = None) -> np.ndarray:
+    """Where every foot lands on plain floor without stabilisation: (L, k, 2) [m, world].
+
+    One plain-floor walk of condition ``none`` (seed 0), long enough for ``landings``
+    landings per leg (default ``scenario.touchdown + 2``); each foothold is the foot's
+    position 0.1 s after its landing time.
+    """
+    gait = setup.gait
+    k = setup.scenario.touchdown + 2 if landings is None else landings
+    ep = run_episode(setup, Trial(None, "none", seed=0), duration_s=gait.period * (k + 1))
+    legs = setup.robot.model.leg_names
+    t_land = np.array([[ep.t_walk + landing_times(gait.period, setup.tripod_of(leg), n)
+                        for n in range(k)] for leg in legs])
+    return footholds_from_walk(ep.tick_t, ep.tips_xy, t_land)

@@ -1,0 +1,484 @@
+"""Recovery: the validity rule, the RRT-Connect adapter, densify and timing (hexrun.recovery).
+
+Synthetic slips: a gait-cycle configuration with one stance leg's tip displaced 30-80 mm
+along the ground in L (IK re-solved for that leg), kept only when outside M_constr (mode
+"both") under the model's predicted orientation, which is also taken as the measurement.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+
+import hexrun.recovery
+import hexrun.recovery.ompl_planner as op
+from hexrun.artefact.cache import StableCache
+from hexrun.artefact.reader import load
+from hexrun.constraints import rotation_local_body
+from hexrun.errors import HexstabError, KinematicsError
+from hexrun.recovery import (
+    RecoveryError,
+    RecoveryPlanner,
+    RecoveryProblem,
+    build_recovery_problem,
+    densify,
+    in_stable_anchored,
+    make_trajectory,
+    seed_ompl,
+    time_parameterise,
+    validity,
+    violation_scalar,
+)
+from hexrun.recovery.problem import VIOLATION_SLACK, path_states
+
+ROOT = Path(__file__).resolve().parents[1]
+ARTEFACT = Path(os.environ.get("HEXSTAB_TEST_ARTEFACT", ROOT / "artifacts" / "phantomx_tripod.h5"))
+BUDGET = 0.05  # [s] RuntimeConfig.plan_budget
+
+
+class Slip(NamedTuple):
+    q_pre: np.ndarray  # (nq,) the gait-cycle configuration before the slip [rad]
+    q: np.ndarray  # (nq,) after the slip: c_current [rad]
+    roll: float  # "measured" = predicted [rad]
+    pitch: float
+    leg: int
+    shift: np.ndarray  # (2,) tip displacement along the ground in L [m]
+
+
+def make_slip(cache: StableCache, q_pre: np.ndarray, leg: int, shift: np.ndarray) -> np.ndarray:
+    """q with one leg's tip moved by ``shift`` (2,) [m] along the ground in L (IK re-solved)."""
+    st = cache.cmap.predict(q_pre[None])
+    target = st.tips_in_local[0].copy()
+    target[leg, :2] += shift
+    R = rotation_local_body(st.roll, st.pitch)[0]
+    return cache.model.solve_ik(target @ R, q_pre)  # tips_in_body = R^T tips_in_local
+
+
+def synthetic_slips(cache: StableCache, n: int, seed: int, lo: float = 0.03, hi: float = 0.08
+                    ) -> list[Slip]:
+    rng = np.random.default_rng(seed)
+    cmap, out = cache.cmap, []
+    for _ in range(50 * n):
+        if len(out) == n:
+            break
+        q_pre = cache.cycle_q[rng.integers(len(cache.cycle_q))]
+        stance = np.flatnonzero(cmap.predict(q_pre[None]).support.contact[0])
+        leg = int(rng.choice(stance))
+        angle, dist = rng.uniform(0, 2 * np.pi), rng.uniform(lo, hi)
+        shift = dist * np.array([np.cos(angle), np.sin(angle)])
+        try:
+            q = make_slip(cache, q_pre, leg, shift)
+        except KinematicsError:
+            continue
+        if cmap.in_constr(q[None])[0]:
+            continue  # not detected: no recovery
+        st = cmap.predict(q[None])
+        out.append(Slip(q_pre, q, float(st.roll[0]), float(st.pitch[0]), leg, shift))
+    assert len(out) == n
+    return out
+
+
+@pytest.fixture(scope="session")
+def cache() -> StableCache:
+    """The real artefact (HEXSTAB_TEST_ARTEFACT overrides the path)."""
+    if not ARTEFACT.is_file():
+        pytest.fail(f"{ARTEFACT} is missing: hexcache build configs/phantomx_tripod.toml "
+                    f"--out {ARTEFACT}")
+    return load(ARTEFACT)
+
+
+@pytest.fixture(scope="session")
+def slips(cache: StableCache) -> list[Slip]:
+    return synthetic_slips(cache, 12, seed=1)
+
+
+@pytest.fixture(scope="session")
+def planner(cache: StableCache) -> RecoveryPlanner:
+    return RecoveryPlanner(cache.cmap, seed=0)
+
+
+@pytest.fixture(scope="session")
+def tree_planner(cache: StableCache) -> RecoveryPlanner:
+    """Always grows RRT-Connect trees (no straight-line answer)."""
+    return RecoveryPlanner(cache.cmap, seed=0, straight_line_first=False)
+
+
+def nearest_stable(cache: StableCache, q: np.ndarray, r: float = 0.15) -> np.ndarray:
+    near = cache.index.query_radius(q, r)
+    assert len(near), "no point of P near the cycle"
+    return cache.points[near[np.argmin(np.linalg.norm(cache.points[near] - q, axis=1))]]
+
+
+def problem_for(cache: StableCache, slip: Slip, goal: np.ndarray | None = None
+                ) -> RecoveryProblem:
+    goal = nearest_stable(cache, slip.q_pre) if goal is None else goal
+    return build_recovery_problem(cache.cmap, slip.q, slip.roll, slip.pitch, goal,
+                                  check_step=cache.build["check_step_rad"])
+
+
+# --------------------------------------------------------------------------- the problem
+def test_exported_names_resolve() -> None:
+    for name in hexrun.recovery.__all__:
+        assert getattr(hexrun.recovery, name) is not None, name
+
+
+def test_problem_is_plain_data(cache: StableCache, slips: list[Slip]) -> None:
+    p = problem_for(cache, slips[0])
+    assert p.start.shape == p.goal.shape == (cache.nq,)
+    assert np.array_equal(p.start, slips[0].q)
+    np.testing.assert_allclose(p.orientation_offset, 0.0, atol=1e-12)  # measured = predicted
+    assert p.angle_scale == pytest.approx(0.35, abs=1e-9)
+    assert p.check_step == cache.build["check_step_rad"]
+    assert p.mode == cache.constraints.mode == "both"
+    assert not p.start.flags.writeable
+    assert p.start_violation > 0  # outside M_constr
+    assert violation_scalar(cache.cmap, p, p.start[None])[0] == pytest.approx(p.start_violation)
+
+
+def test_violation_is_zero_exactly_on_m_constr(cache: StableCache, slips: list[Slip]) -> None:
+    p = problem_for(cache, slips[0])
+    inside = cache.cycle_q[::25]
+    assert np.all(cache.cmap.in_constr(inside))
+    assert np.all(violation_scalar(cache.cmap, p, inside) == 0.0)
+
+
+def test_start_is_judged_by_the_measurement(cache: StableCache, slips: list[Slip]) -> None:
+    """The anchored orientation at the start is the measured one, whatever the prediction."""
+    s, cmap = slips[0], cache.cmap
+    for d_roll, d_pitch in ((0.0, 0.0), (0.03, 0.0), (0.0, -0.05), (0.2, 0.1)):
+        roll, pitch = s.roll + d_roll, s.pitch + d_pitch
+        p = build_recovery_problem(cmap, s.q, roll, pitch, s.q_pre,
+                                   check_step=cache.build["check_step_rad"])
+        np.testing.assert_allclose(p.orientation_offset, (d_roll, d_pitch), atol=1e-12)
+        measured = cmap.measured(s.q[None], roll, pitch)
+        viol = cmap.constraints.violation(measured, inner=False)
+        expected = viol.tips.sum() + p.angle_scale * viol.angles.sum()
+        assert p.start_violation == pytest.approx(expected, rel=1e-9, abs=1e-12)
+        assert validity(cmap, p, s.q[None])[0]
+
+
+def test_validity_admits_the_start_and_rejects_a_worse_state(cache: StableCache,
+                                                             slips: list[Slip]) -> None:
+    for s in slips:
+        p = problem_for(cache, s)
+        assert validity(cache.cmap, p, s.q[None])[0]
+        worse = make_slip(cache, s.q_pre, s.leg, s.shift * (1 + 0.02 / np.linalg.norm(s.shift)))
+        assert violation_scalar(cache.cmap, p, worse[None])[0] > p.start_violation + 1e-3
+        assert not validity(cache.cmap, p, worse[None])[0]
+        assert validity(cache.cmap, p, p.goal[None])[0]
+        assert in_stable_anchored(cache.cmap, p, p.goal[None])[0]
+        assert not in_stable_anchored(cache.cmap, p, s.q[None])[0]
+
+
+def test_rule_c_compares_with_the_start_violation_plus_slack(cache: StableCache,
+                                                               slips: list[Slip]) -> None:
+    p = problem_for(cache, slips[0])
+    q = (p.start + 0.02 * (p.goal - p.start))[None]  # still outside M_constr
+    v = violation_scalar(cache.cmap, p, q)[0]
+    assert 0 < v < p.start_violation
+    tight = dataclasses.replace(p, start_violation=v - 0.5 * VIOLATION_SLACK)
+    assert validity(cache.cmap, tight, q)[0]
+    tighter = dataclasses.replace(p, start_violation=v - 2 * VIOLATION_SLACK)
+    assert not validity(cache.cmap, tighter, q)[0]
+
+
+def test_validity_is_vectorised_and_rejects_limits_and_nan(cache: StableCache,
+                                                           slips: list[Slip]) -> None:
+    p = problem_for(cache, slips[0])
+    Q = np.stack([p.start, p.goal, p.start, p.start])
+    Q[2, 4] = p.upper[4] + 1e-6
+    Q[3, 0] = np.nan
+    assert validity(cache.cmap, p, Q).tolist() == [True, True, False, False]
+    one = np.stack([validity(cache.cmap, p, q[None])[0] for q in Q])
+    assert np.array_equal(one, validity(cache.cmap, p, Q))
+
+
+def test_bad_problem_inputs_raise_project_errors(cache: StableCache, slips: list[Slip]) -> None:
+    s = slips[0]
+    with pytest.raises(RecoveryError):
+        build_recovery_problem(cache.cmap, s.q[:5], s.roll, s.pitch, s.q_pre, check_step=0.01)
+    with pytest.raises(RecoveryError):
+        build_recovery_problem(cache.cmap, s.q, s.roll, s.pitch, s.q_pre, check_step=0.0)
+    with pytest.raises(RecoveryError, match="one of"):
+        build_recovery_problem(cache.cmap, s.q, s.roll, s.pitch, s.q_pre, check_step=0.01,
+                               mode="everything")
+    assert issubclass(RecoveryError, HexstabError)
+
+
+# --------------------------------------------------------------------------- planning
+def assert_valid_path(cache: StableCache, p: RecoveryProblem, path: np.ndarray) -> None:
+    assert path.dtype == np.float64 and path.ndim == 2 and path.shape[1] == cache.nq
+    assert len(path) >= 2
+    assert np.array_equal(path[0], p.start) and np.array_equal(path[-1], p.goal)
+    assert np.all(path >= p.lower) and np.all(path <= p.upper)
+    assert np.all(validity(cache.cmap, p, path_states(path, p.check_step)))  # every edge
+    dense = densify(cache.model, path, 0.003)
+    assert np.all(validity(cache.cmap, p, dense))
+
+
+@pytest.mark.parametrize("which", ["planner", "tree_planner"])
+def test_plans_to_a_nearby_stable_point(cache: StableCache, slips: list[Slip], which: str,
+                                        request: pytest.FixtureRequest) -> None:
+    planner = request.getfixturevalue(which)
+    for s in slips:
+        p = problem_for(cache, s)
+        res = planner.plan(p, BUDGET)
+        assert res.status == "solved", res.message
+        assert res.states_checked > 0
+        expected = "straight segment" if which == "planner" else "RRT-Connect, "
+        assert res.message.startswith(expected), res.message
+        assert res.plan_time <= BUDGET + 2e-3
+        assert_valid_path(cache, p, res.path)
+
+
+def test_plans_to_other_points_of_the_neighbourhood(cache: StableCache, slips: list[Slip],
+                                                    tree_planner: RecoveryPlanner) -> None:
+    """Farther candidates (Algorithm 1 draws anywhere within r): every answer is valid."""
+    rng = np.random.default_rng(3)
+    solved = 0
+    for s in slips[:6]:
+        near = cache.index.query_radius(s.q_pre, 0.15)
+        p = problem_for(cache, s, cache.points[rng.choice(near)])
+        res = tree_planner.plan(p, BUDGET)
+        assert res.status in ("solved", "timeout", "goal_invalid"), res.message
+        if res.status == "solved":
+            solved += 1
+            assert_valid_path(cache, p, res.path)
+    assert solved >= 3
+
+
+def test_a_tiny_budget_returns_quickly(cache: StableCache, slips: list[Slip],
+                                       planner: RecoveryPlanner,
+                                       tree_planner: RecoveryPlanner) -> None:
+    walls = []
+    for pl in (planner, tree_planner):
+        for s in slips[:6]:
+            p = problem_for(cache, s)
+            t0 = time.perf_counter()
+            res = pl.plan(p, 1e-3)
+            walls.append(time.perf_counter() - t0)
+            assert res.status in ("solved", "timeout"), res.message
+            assert res.plan_time <= walls[-1]
+            if res.status == "solved":
+                assert_valid_path(cache, p, res.path)
+    # behaviour, not a speed figure (bench/runtime.py measures that): a planner ignoring its
+    # 1 ms budget would take the default ~50 ms or more; 25 ms of slack absorbs a loaded CI
+    assert np.median(walls) <= 10e-3, walls
+    assert max(walls) <= 1e-3 + 25e-3, walls
+
+
+def test_the_budget_holds_for_a_far_goal(cache: StableCache, slips: list[Slip],
+                                         tree_planner: RecoveryPlanner) -> None:
+    """Half a gait cycle away (the other tripod in stance): hard, so the deadline fires."""
+    times = []
+    for s in slips[:4]:
+        i = int(np.argmin(np.linalg.norm(cache.cycle_q - s.q_pre, axis=1)))
+        far = cache.cycle_q[(i + len(cache.cycle_q) // 2) % len(cache.cycle_q)]
+        p = problem_for(cache, s, far)
+        for budget in (5e-3, 20e-3):
+            res = tree_planner.plan(p, budget)
+            assert res.status in ("solved", "timeout", "goal_invalid"), res.message
+            times.append(res.plan_time - budget)
+            if res.status == "solved":
+                assert_valid_path(cache, p, res.path)
+    assert np.median(times) <= 10e-3, times  # overrun past the budget; see bench/runtime.py
+    assert max(times) <= 25e-3, times
+
+
+def test_an_invalid_goal_fails_fast(cache: StableCache, slips: list[Slip],
+                                    planner: RecoveryPlanner) -> None:
+    s = slips[0]
+    worse = make_slip(cache, s.q_pre, s.leg, s.shift * 1.5)
+    for goal in (worse, np.full(cache.nq, 5.0)):  # worse than the start; outside the limits
+        p = problem_for(cache, s, goal)
+        res = planner.plan(p, BUDGET)
+        assert res.status == "goal_invalid", res.message
+        assert res.path is None and res.plan_time < 10e-3
+
+
+def test_nan_measurements_give_a_status_not_an_exception(cache: StableCache,
+                                                         slips: list[Slip],
+                                                         planner: RecoveryPlanner) -> None:
+    s = slips[0]
+    step = cache.build["check_step_rad"]
+    q_nan = s.q.copy()
+    q_nan[3] = np.nan
+    for q, roll in ((q_nan, s.roll), (s.q, float("nan"))):
+        p = build_recovery_problem(cache.cmap, q, roll, s.pitch, s.q_pre, check_step=step)
+        res = planner.plan(p, BUDGET)
+        assert res.status == "start_invalid" and res.path is None
+    p = build_recovery_problem(cache.cmap, s.q, s.roll, s.pitch, np.full(cache.nq, np.nan),
+                               check_step=step)
+    assert planner.plan(p, BUDGET).status == "goal_invalid"
+
+
+def test_bad_arguments_give_error_status(cache: StableCache, slips: list[Slip],
+                                         planner: RecoveryPlanner) -> None:
+    p = problem_for(cache, slips[0])
+    for args in ((p, 0.0), (p, float("nan")), (p, -1.0), ("not a problem", BUDGET)):
+        res = planner.plan(*args)  # type: ignore[arg-type]
+        assert res.status == "error" and res.message
+
+
+def test_internal_failures_give_error_and_the_planner_recovers(
+        cache: StableCache, slips: list[Slip], tree_planner: RecoveryPlanner,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    p = problem_for(cache, slips[1])
+
+    def boom(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("injected OMPL failure")
+
+    with monkeypatch.context() as m:
+        m.setattr(op.ob, "timedPlannerTerminationCondition", boom)
+        res = tree_planner.plan(p, BUDGET)
+    assert res.status == "error" and "injected OMPL failure" in res.message
+
+    calls = {"n": 0}
+    real = op.validity
+
+    def fails_inside_solve(*args: object) -> np.ndarray:
+        calls["n"] += 1
+        if calls["n"] > 1:  # the pre-check passes, the callbacks inside solve() raise
+            raise ValueError("injected checker failure")
+        return real(*args)  # type: ignore[arg-type]
+
+    with monkeypatch.context() as m:
+        m.setattr(op, "validity", fails_inside_solve)
+        res = tree_planner.plan(p, BUDGET)
+    assert res.status == "error" and "injected checker failure" in res.message
+
+    res = tree_planner.plan(p, BUDGET)  # the same planner works again
+    assert res.status == "solved", res.message
+    assert_valid_path(cache, p, res.path)
+
+
+def test_closed_planner_reports_error(cache: StableCache, slips: list[Slip]) -> None:
+    pl = RecoveryPlanner(cache.cmap, seed=0)
+    pl.close()
+    pl.close()  # idempotent
+    assert pl.plan(problem_for(cache, slips[0]), BUDGET).status == "error"
+
+
+def test_ompl_is_seeded_once_per_process(cache: StableCache) -> None:
+    first = seed_ompl(123)
+    assert seed_ompl(456) == first
+    assert RecoveryPlanner(cache.cmap, seed=789).ompl_seed == first
+
+
+LEAK_SCRIPT = """
+import sys, numpy as np
+sys.path.insert(0, {tests!r})
+from test_recovery import synthetic_slips, problem_for
+from hexrun.artefact.reader import load
+from hexrun.recovery import RecoveryPlanner
+
+def rss_kb():
+    with open("/proc/self/status") as f:
+        return next(int(l.split()[1]) for l in f if l.startswith("VmRSS"))
+
+cache = load({artefact!r})
+slips = synthetic_slips(cache, 6, seed=5)
+problems = [problem_for(cache, s) for s in slips]
+# short hops as well: quick solves that still grow trees and paths
+for s in slips:
+    hop = s.q_pre + 0.02
+    problems.append(problem_for(cache, s._replace(q=s.q_pre), hop))
+PLANNER = RecoveryPlanner(cache.cmap, seed=0, straight_line_first=False)  # a global: atexit
+closed = RecoveryPlanner(cache.cmap, seed=0)
+closed.plan(problems[0], 0.05)
+closed.close()
+n, solved, marks = {n}, 0, []
+for i in range(n):
+    if i == n // 10:
+        marks.append(rss_kb())
+    solved += PLANNER.plan(problems[i % len(problems)], 0.05).status == "solved"
+marks.append(rss_kb())
+print(solved, marks[0], marks[1])
+"""
+
+
+def test_no_leak_messages_and_constant_memory_over_1000_plans(cache: StableCache) -> None:
+    n = 1000
+    code = textwrap.dedent(LEAK_SCRIPT).format(tests=str(Path(__file__).parent),
+                                               artefact=str(ARTEFACT), n=n)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert "leaked" not in out.stderr, out.stderr[:2000]
+    solved, before, after = (int(v) for v in out.stdout.split())
+    assert solved >= 0.9 * n
+    assert after - before < 1024, f"RSS grew {after - before} kB over {0.9 * n:.0f} plans"
+
+
+# --------------------------------------------------------------------------- trajectory
+def tip_steps(cache: StableCache, q: np.ndarray) -> np.ndarray:
+    tips = cache.model.tips_in_body(q)
+    return np.linalg.norm(np.diff(tips, axis=0), axis=-1).max(axis=1)
+
+
+def test_densify_bounds_the_tip_motion_and_keeps_the_states(cache: StableCache) -> None:
+    rng = np.random.default_rng(0)
+    path = cache.cycle_q[::40] + rng.normal(0, 0.2, (10, cache.nq))
+    path[3] = path[2]  # a zero-length segment
+    for tip_step in (0.003, 0.0005, 0.05):
+        dense = densify(cache.model, path, tip_step)
+        assert np.all(tip_steps(cache, dense) <= tip_step)
+        # every original state, bit-identical and in order
+        j = 0
+        for q in path:
+            hits = np.flatnonzero(np.all(dense[j:] == q, axis=1))
+            assert hits.size, "an original state was lost"
+            j += int(hits[0]) + 1
+        assert np.array_equal(dense[0], path[0]) and np.array_equal(dense[-1], path[-1])
+    assert np.array_equal(densify(cache.model, path[:1], 0.003), path[:1])
+    with pytest.raises(RecoveryError):
+        densify(cache.model, path, 0.0)
+    with pytest.raises(RecoveryError):
+        densify(cache.model, path[:, :5], 0.003)
+
+
+def test_densify_a_planned_path(cache: StableCache, slips: list[Slip],
+                                tree_planner: RecoveryPlanner) -> None:
+    p = problem_for(cache, slips[2])
+    res = tree_planner.plan(p, BUDGET)
+    assert res.status == "solved"
+    dense = densify(cache.model, res.path, 0.003)
+    assert np.all(tip_steps(cache, dense) <= 0.003)
+    assert np.array_equal(dense[0], p.start) and np.array_equal(dense[-1], p.goal)
+    assert len(dense) >= len(res.path)
+
+
+def test_time_parameterise_respects_the_speed_limit_exactly() -> None:
+    rng = np.random.default_rng(0)
+    path = np.cumsum(rng.normal(0, 0.05, (200, 18)), axis=0)
+    path[50] = path[49]  # zero-length segment -> minimum duration
+    for speed in (2.0, rng.uniform(0.5, 10.0, 18)):
+        t = time_parameterise(path, speed)
+        assert t.shape == (200,) and t[0] == 0.0 and np.all(np.diff(t) > 0)
+        dq, dt = np.abs(np.diff(path, axis=0)), np.diff(t)
+        assert np.all(dq <= np.asarray(speed) * dt[:, None])  # exactly, in floating point
+        expected = np.maximum((dq / speed).max(axis=1), 1e-3)
+        np.testing.assert_allclose(dt, expected, rtol=1e-9)
+        assert dt[49] == pytest.approx(1e-3)
+    assert time_parameterise(path[:1], 2.0).tolist() == [0.0]
+    for bad in (0.0, -1.0, float("inf"), np.ones(5)):
+        with pytest.raises(RecoveryError):
+            time_parameterise(path, bad)
+
+
+def test_make_trajectory(cache: StableCache, slips: list[Slip], planner: RecoveryPlanner) -> None:
+    p = problem_for(cache, slips[3])
+    res = planner.plan(p, BUDGET)
+    traj = make_trajectory(cache.model, res.path, tip_step=0.003, joint_speed=2.0)
+    assert len(traj.q) == len(traj.t) and traj.t[0] == 0.0
+    assert np.all(np.abs(np.diff(traj.q, axis=0)) <= 2.0 * np.diff(traj.t)[:, None])
+    assert np.all(tip_steps(cache, traj.q) <= 0.003)

@@ -1,0 +1,219 @@
+"""The stabiliser as the control loop sees it: decisions from sampled sensor streams."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexcache.build import build_cache
+from hexrun.artefact.cache import StableCache
+from hexrun.artefact.reader import load
+from hexrun.config import RuntimeConfig, load_config
+from hexrun.recovery.ompl_planner import PlanResult
+from hexrun.stabiliser import Kind, Stabiliser
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
+LEVEL = (1.0, 0.0, 0.0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> StableCache:
+    out = tmp_path_factory.mktemp("stab") / "cache.h5"
+    build_cache(load_config(CONFIG), out, seeds=16, nodes_per_tree=80, jobs=2)
+    return load(out)
+
+
+def quat(roll: float, pitch: float) -> tuple[float, float, float, float]:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    return (cr * cp, sr * cp, cr * sp, -sr * sp)
+
+
+def walk(stab: Stabiliser, cache: StableCache, seconds: float, t0: float = 0.0) -> list:
+    """Feed the nominal cycle: joints at 35 Hz, a level IMU at 100 Hz (interleaved)."""
+    decisions = []
+    n = len(cache.cycle_q)
+    t_imu = t0
+    for i in range(int(seconds * 35)):
+        t = t0 + (i + 1) / 35
+        while t_imu + 0.01 <= t:
+            t_imu += 0.01
+            decisions.append(stab.on_imu(t_imu, LEVEL))
+        decisions.append(stab.on_joints(t, cache.cycle_q[int((t % 1.0) * n) % n]))
+    return decisions
+
+
+def slipped(cache: StableCache, leg: int = 0, dx: float = 0.05, dy: float = 0.05) -> np.ndarray:
+    """The cycle's first configuration with one tip slid along the ground (IK)."""
+    q = cache.cycle_q[0]
+    tips = cache.model.tips_in_body(q)
+    tips[leg] += (dx, dy, 0.0)
+    return cache.model.solve_ik(tips, q)
+
+
+def test_no_detection_on_the_nominal_cycle(cache: StableCache) -> None:
+    stab = Stabiliser(cache, RuntimeConfig(mode="both"))
+    decisions = walk(stab, cache, 3.0)
+    first = next(i for i, d in enumerate(decisions) if d.kind is Kind.CONTINUE)
+    assert first > 0  # IMU samples before the first joint sample: waiting for joints
+    assert all(d.reason == "waiting for joints" for d in decisions[:first])
+    assert {d.kind for d in decisions[first:]} == {Kind.CONTINUE}
+    assert stab.log.of("detected") == []
+    assert len(stab.stable_list) == 50  # bounded by list_length
+    stab.close()
+
+
+@pytest.mark.parametrize("mode, tip_slip, roll, detected", [
+    ("tips", True, 0.0, True), ("tips", False, math.radians(5.5), False),
+    ("orientation", True, 0.0, False), ("orientation", False, math.radians(5.5), True),
+    ("both", True, 0.0, True), ("both", False, math.radians(5.5), True),
+    ("both", False, 0.0, False)])
+def test_slips_are_detected_in_each_mode(cache: StableCache, mode: str, tip_slip: bool,
+                                         roll: float, detected: bool) -> None:
+    stab = Stabiliser(cache, RuntimeConfig(mode=mode))
+    walk(stab, cache, 1.0)
+    t = 1.0 + 1 / 35
+    stab.on_imu(t - 0.001, quat(roll, 0.0))
+    q = slipped(cache) if tip_slip else cache.cycle_q[0]
+    d = stab.on_joints(t, q)
+    assert (len(stab.log.of("detected")) == 1) is detected
+    assert (d.kind in (Kind.RECOVER, Kind.HOLD)) is detected
+    if detected and tip_slip:
+        assert stab.log.of("detected")[0]["legs"] == ["lf"]
+    stab.close()
+
+
+def test_recovery_path_starts_at_c_current_ends_in_m_stable_and_resumes(
+        cache: StableCache) -> None:
+    cfg = RuntimeConfig(mode="both")
+    stab = Stabiliser(cache, cfg)
+    walk(stab, cache, 1.0)
+    q_slip = slipped(cache)
+    t = 1.0 + 1 / 35
+    stab.on_imu(t - 0.001, LEVEL)
+    d = stab.on_joints(t, q_slip)
+    for _ in range(20):  # HOLD while candidates fail; at most one attempt per call
+        if d.kind is Kind.RECOVER:
+            break
+        t += 0.01
+        d = stab.on_imu(t, LEVEL)
+    assert d.kind is Kind.RECOVER, stab.log.of("attempt")
+    path, times = d.path, d.times
+    assert np.array_equal(path[0], q_slip)
+    assert cache.cmap.in_stable(path[-1])[0]
+    assert np.all(path >= cache.model.lower) and np.all(path <= cache.model.upper)
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+    speed = np.abs(np.diff(path, axis=0)) / np.diff(times)[:, None]
+    assert speed.max() <= cfg.joint_speed * (1 + 1e-9)
+    tips = cache.model.tips_in_body(path)
+    assert np.linalg.norm(np.diff(tips, axis=0), axis=-1).max() <= cfg.path_tip_step + 1e-9
+    # while executing, the same plan is repeated
+    again = stab.on_imu(t + 0.01, LEVEL)
+    assert again.kind is Kind.RECOVER and again.plan_id == d.plan_id
+    t_end = t + float(times[-1])
+    assert stab.on_path_done(t_end).kind is Kind.FAULT  # joints are stale until a new sample
+    stab.on_imu(t_end + 0.005, LEVEL)
+    resumed = stab.on_joints(t_end + 0.01, path[-1])
+    assert resumed.kind is Kind.RESUME and 0.0 <= resumed.phase < 1.0
+    (event,) = stab.log.of("resumed")
+    assert event["t_rec_s"] == pytest.approx(t_end + 0.01 - (1.0 + 1 / 35))
+    assert walk(stab, cache, 0.5, t0=t_end + 0.02)[-1].kind is Kind.CONTINUE
+    stab.close()
+
+
+def test_candidates_are_tried_in_the_papers_order(cache: StableCache,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    cfg = RuntimeConfig(mode="both", k=3, list_length=4)
+    stab = Stabiliser(cache, cfg)
+    walk(stab, cache, 1.0)
+    sets = [stab.stable_list.newest(age) for age in range(4)]
+    tried: list[np.ndarray] = []
+
+    def fail(problem: object, budget_s: float) -> PlanResult:
+        tried.append(problem.goal.copy())  # type: ignore[attr-defined]
+        return PlanResult("timeout", None, 0.0, 0, "forced")
+
+    monkeypatch.setattr(stab._planner, "plan", fail)
+    t = 1.0 + 1 / 35
+    stab.on_imu(t - 0.001, LEVEL)
+    decisions = [stab.on_joints(t, slipped(cache))]
+    for i in range(14):
+        decisions.append(stab.on_imu(t + 0.002 * (i + 1), LEVEL))
+    expected = [q for members in sets for q in members]  # newest set first, members in order
+    assert len(tried) == 15 and all(d.kind is Kind.HOLD for d in decisions)
+    for got, want in zip(tried, expected, strict=False):
+        assert np.array_equal(got, want)
+    attempts = stab.log.of("attempt")
+    assert [(a["set_age"], a["member"]) for a in attempts[:8]] == [
+        (0, 0), (0, 1), (0, 2), (0, 3), (1, 0), (1, 1), (1, 2), (1, 3)]
+    stab.close()
+
+
+def test_every_call_returns_within_its_budget(cache: StableCache) -> None:
+    cfg = RuntimeConfig(mode="both", plan_budget=0.02)
+    stab = Stabiliser(cache, cfg)
+    walk(stab, cache, 1.0)
+    worst = 0.0
+    t = 1.0
+    for leg in range(6):
+        t += 1 / 35
+        t0 = time.perf_counter()
+        stab.on_imu(t - 0.001, LEVEL)
+        stab.on_joints(t, slipped(cache, leg=leg, dx=-0.05, dy=0.04))
+        worst = max(worst, time.perf_counter() - t0)
+    # planning budget plus densifying the path; generous for a loaded CI machine
+    assert worst < cfg.plan_budget + 0.1
+    stab.close()
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "short", "beyond_limit", "not_numeric"])
+def test_invalid_joint_samples_give_a_fault_and_change_nothing(cache: StableCache,
+                                                               bad: str) -> None:
+    stab = Stabiliser(cache, RuntimeConfig())
+    walk(stab, cache, 0.5)
+    q = cache.cycle_q[0].copy()
+    if bad == "nan":
+        q[4] = math.nan
+    elif bad == "inf":
+        q[4] = math.inf
+    elif bad == "short":
+        q = q[:17]
+    elif bad == "beyond_limit":
+        q[0] = 3.0
+    d = stab.on_joints(0.51, "x" * 18 if bad == "not_numeric" else q)
+    assert d.kind is Kind.FAULT and d.reason.startswith("joints:")
+    stab.on_imu(0.515, LEVEL)
+    assert stab.on_joints(0.52, cache.cycle_q[0]).kind is Kind.CONTINUE
+    stab.close()
+
+
+def test_stale_and_out_of_order_samples_fault(cache: StableCache) -> None:
+    stab = Stabiliser(cache, RuntimeConfig(joint_timeout=0.1, imu_timeout=0.05))
+    assert stab.on_joints(0.0, cache.cycle_q[0]).reason == "waiting for IMU"
+    assert stab.on_imu(0.01, LEVEL).kind is Kind.CONTINUE
+    assert "stale" in stab.on_imu(0.2, LEVEL).reason  # joints 0.2 s old
+    assert "stale" in stab.on_joints(0.27, cache.cycle_q[1]).reason  # IMU 0.07 s old
+    assert "not after" in stab.on_joints(0.1, cache.cycle_q[0]).reason  # backwards
+    assert "not finite" in stab.on_imu(math.nan, LEVEL).reason
+    assert "norm" in stab.on_imu(0.28, (2.0, 0.0, 0.0, 0.0)).reason
+    assert stab.on_imu(0.28, LEVEL).kind is Kind.CONTINUE
+    stab.close()
+
+
+def test_an_internal_error_becomes_a_fault_not_an_exception(
+        cache: StableCache, monkeypatch: pytest.MonkeyPatch) -> None:
+    stab = Stabiliser(cache, RuntimeConfig())
+    walk(stab, cache, 0.5)
+
+    def boom(*args: object, **kwargs: object) -> bool:
+        raise RuntimeError("kaboom")
+
+    monkeypatch.setattr(stab.cmap, "contains_measured", boom)
+    stab.on_imu(0.505, LEVEL)
+    d = stab.on_joints(0.51, cache.cycle_q[0])
+    assert d.kind is Kind.FAULT and "kaboom" in d.reason
+    stab.close()
