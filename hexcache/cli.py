@@ -144,5 +144,64 @@ def inspect(
                        "valid, checksums, index = brute force)")
 
 
+@app.command("experiment")
+def experiment(
+    config_path: ConfigArg,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSV, tables and figures.",
+                                      show_default=False)],
+    artefact: Annotated[Path | None, typer.Option(
+        metavar="FILE", help="Cache artefact (HDF5); needed for orientation, tips, both.")]
+    = None,
+    legs: Annotated[list[str] | None, typer.Option(
+        help="Slipping legs (repeat or comma-separate; default: all).")] = None,
+    trials: Annotated[int | None, typer.Option(min=1, help="Trials per leg and condition "
+                                               "(default 3; 1 with --quick).")] = None,
+    conditions: Annotated[list[str] | None, typer.Option(
+        help="none, orientation, tips, both, pid (repeat or comma-separate; default: all).")]
+    = None,
+    jobs: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")]
+    = None,
+    quick: Annotated[bool, typer.Option(
+        "--quick", help="A short run: legs lf and rr, 1 trial, 20 s plain-floor walks.")] = False,
+) -> None:
+    """Run the paper's slip experiment in MuJoCo: tables 1-5 and figures 8-9 with ours beside."""
+    import os
+    import sys
+
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen frames; before MuJoCo loads
+    from hexsim.experiment import Protocol, run_experiment
+    from hexsim.scenario import CONDITIONS, Scenario
+
+    def names(values: list[str] | None) -> tuple[str, ...]:
+        return tuple(v.strip() for x in values or [] for v in x.split(",") if v.strip())
+
+    def progress(done: int, total: int, outcome: object) -> None:
+        r = outcome.row  # type: ignore[attr-defined]
+        if "sigma_roll_deg" in r and "leg" in r:
+            what = (f"sigma r/p {r['sigma_roll_deg']:.2f}/{r['sigma_pitch_deg']:.2f} deg, "
+                    f"detections {r['detections']}, t_rec {r['t_rec_s']:.2f} s, "
+                    f"topple {'yes' if r['toppled'] else 'no'}")
+        else:
+            what = f"{r['walk_s']:.0f} s plain floor, false detections {r['false_detections']}"
+        label = outcome.trial.label  # type: ignore[attr-defined]
+        typer.echo(f"[{done:3d}/{total}] {label:20s} {what}  ({r['wall_s']:.1f} s)", err=True)
+        sys.stderr.flush()
+
+    with _reported():
+        config = load_config(config_path)
+        leg_names = names(legs) or (("lf", "rr") if quick else config.robot.legs)
+        scenario = Scenario(plain_walk_s=20.0) if quick else Scenario()
+        protocol = Protocol(legs=leg_names, trials=trials or (1 if quick else 3),
+                            conditions=names(conditions) or CONDITIONS,
+                            jobs=jobs or os.cpu_count() or 1, scenario=scenario)
+        result, files, notes = run_experiment(config_path, artefact, out, protocol,
+                                              progress=progress)
+        for note in notes:
+            typer.echo(note, err=True)
+        typer.echo(f"{len(result.outcomes)} runs in {result.wall_s:.0f} s -> {files['tables']} "
+                   f"({', '.join(sorted(p.name for k, p in files.items() if k != 'tables'))})")
+
+
 if __name__ == "__main__":
     app()

@@ -9,7 +9,13 @@ Modes (``ExecutorMode``):
 - ``walk``: the tripod gait; the phase clock advances with time, ``q = gait.q(phase)``.
 - ``path``: a ``recover`` decision with a new ``plan_id`` starts a path. The phase clock is
   paused. The path's states are commanded at their times from the moment the path starts
-  (linear interpolation between states, sampled at the ticks). Once the last state has been
+  (linear interpolation between states, sampled at the ticks). The path is a path of
+  *measured* configurations (it starts at c_current, the encoders' reading), while the
+  servos are compliant: under load a servo sits ``delta = command - measured`` away from its
+  goal. With ``bumpless`` (the default) the executor commands ``path + delta``, delta taken
+  at the path's start and held, so the first command equals the last one (bumpless
+  transfer: commanding c_current itself would drop every loaded servo's torque at once) and
+  the servos end where the path ends if the load stays the same. Once the last state has been
   commanded and held for ``settle_s`` the path is *done*: :meth:`GaitExecutor.command`
   reports it once, and the runner calls ``Stabiliser.on_path_done``.
 - ``hold``: ``hold`` and ``fault`` decisions keep the last command (a path being executed
@@ -53,10 +59,13 @@ class ExecutorConfig:
         settle_s: how long the last state of a path is held before the path counts as
             executed [s] (a Dynamixel reports "moving" until it has arrived; the servos
             need a few ticks to get there).
+        bumpless: command ``path + (command - measured)`` at the path's start (see the
+            module docstring) instead of the path itself.
     """
 
     blend_s: float = 0.4
     settle_s: float = 0.1
+    bumpless: bool = False
 
     def __post_init__(self) -> None:
         for key in ("blend_s", "settle_s"):
@@ -102,6 +111,8 @@ class GaitExecutor:
         self.paused_s = 0.0  # total time the phase clock has been paused [s]
         self._t_pause = math.nan
         self._t_last = float(t0)
+        self._measured: np.ndarray | None = None  # latest encoder reading (nq,)
+        self._delta = np.zeros_like(self._last)  # servo deflection carried along a path
 
     # ------------------------------------------------------------------ decisions
     @property
@@ -109,6 +120,10 @@ class GaitExecutor:
         """The gait phase at the last command (frozen while not walking; during a blend,
         the phase the gait will resume from)."""
         return self._phase_at(self._t_last) if self.mode is ExecutorMode.WALK else self._phase0
+
+    def on_joints(self, q: np.ndarray) -> None:
+        """The latest encoder reading (nq,) [rad] (the robot knows its own servos)."""
+        self._measured = np.asarray(q, dtype=float)
 
     def on_decision(self, d: Decision, t: float) -> None:
         """Act on one stabiliser decision that takes effect at ``t`` [s].
@@ -130,6 +145,9 @@ class GaitExecutor:
                 self._times = np.asarray(d.times, dtype=float)
                 self._t_path = float(t)
                 self._path_done = False
+                self._delta = (self._last - self._measured
+                               if self.config.bumpless and self._measured is not None
+                               else np.zeros_like(self._last))
                 self.mode = ExecutorMode.PATH
             return
         if d.kind is Kind.RESUME:
@@ -152,7 +170,7 @@ class GaitExecutor:
         elif self.mode is ExecutorMode.PATH:
             assert self._path is not None and self._times is not None
             s = t - self._t_path
-            self._last = _interpolate(self._path, self._times, s)
+            self._last = _interpolate(self._path, self._times, s) + self._delta
             if not self._path_done and s >= self._times[-1] + self.config.settle_s:
                 self._path_done = done = True
         elif self.mode is ExecutorMode.BLEND:

@@ -20,7 +20,9 @@ The controller here, at the IMU rate (100 Hz):
   the previous command; if the posed targets are unreachable the gait's unposed command is
   used for that tick.
 
-Gains (``PidConfig`` defaults) were tuned on plain floor: see ``docs/experiments.md``.
+Gains (``PidConfig`` defaults: kp 0.5, ki 8 1/s, kd 0) were tuned on plain floor, never on
+the slip, by ``bench/pid_tuning.py``: the step response to a 3 deg roll and pitch posing
+offset, the lowest IAE with a gain margin of 2 (see ``docs/experiments.md``).
 """
 
 from __future__ import annotations
@@ -45,13 +47,16 @@ class PidConfig:
         kd: derivative gain [s].
         limit: largest posing angle per axis [rad] (anti-windup clamp).
         d_filter_s: time constant of the derivative's low-pass filter [s].
+        bias: a constant (roll, pitch) posing offset added to the output [rad]: a tilt
+            disturbance for step-response tuning (``bench/pid_tuning.py``); 0 otherwise.
     """
 
     kp: float = 0.5
-    ki: float = 4.0
+    ki: float = 8.0
     kd: float = 0.0
     limit: float = math.radians(10.0)
     d_filter_s: float = 0.05
+    bias: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         for key, lo, hi in (("kp", 0.0, 10.0), ("ki", 0.0, 100.0), ("kd", 0.0, 1.0),
@@ -59,6 +64,10 @@ class PidConfig:
             v = getattr(self, key)
             if not (math.isfinite(v) and lo <= v <= hi):
                 raise ConfigError(f"pid.{key}", v, f"a value in [{lo:g}, {hi:g}]")
+        bias = tuple(float(v) for v in self.bias)
+        if len(bias) != 2 or not all(math.isfinite(v) and abs(v) < 0.5 for v in bias):
+            raise ConfigError("pid.bias", self.bias, "two angles of magnitude < 0.5 [rad]")
+        object.__setattr__(self, "bias", bias)
 
 
 class LevellingPid:
@@ -101,7 +110,8 @@ class LevellingPid:
 
     def posed_tips(self, tips_in_body: np.ndarray) -> np.ndarray:
         """The gait's tip targets (L, 3) in B [m] rotated by the posing angles."""
-        R = rotation_local_body(np.array(self.correction[0]), np.array(self.correction[1]))
+        c = self.correction + np.asarray(self.config.bias)
+        R = rotation_local_body(np.array(c[0]), np.array(c[1]))
         return np.asarray(tips_in_body, dtype=float) @ R.T
 
     def q(self, tips_in_body: np.ndarray, q_guess: np.ndarray,

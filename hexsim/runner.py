@@ -130,7 +130,8 @@ class Episode:
         pid_ik_failures: PID ticks whose posed targets were unreachable.
         compute_s: total controller computing time [s, wall].
         wall_s: wall time of the episode [s].
-        frames: (n_frames, nq_full) qpos at 20 Hz when ``trial.record_frames``.
+        frames: (n_frames, 1 + nqpos) rows (t [s], MuJoCo qpos) at ~17 Hz when
+            ``trial.record_frames``.
     """
 
     trial: Trial
@@ -171,7 +172,8 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
     sc = setup.scenario
     gait = setup.gait
     plate = setup.plate_for(trial)
-    sim = build_sim(setup.config, SimConfig(plate=plate, kp=sc.servo_kp, foot_friction=sc.floor_friction), robot=setup.robot)
+    sim_config = SimConfig(plate=plate, kp=sc.servo_kp, foot_friction=sc.floor_friction)
+    sim = build_sim(setup.config, sim_config, robot=setup.robot)
     sim.reset(gait.q(0.0))
     streams = SensorStreams(sim, SensorConfig(seed=trial.seed), record_truth=True)
     loop = _Loop(setup, trial, gait, sc)
@@ -221,7 +223,7 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
                 t_end = t + sc.window_s + sc.tail_s
                 t_cap = t_end + sc.max_recovery_s
         if trial.record_frames and k % 2 == 0:  # ~17 Hz
-            frames.append(sim.data.qpos.copy())
+            frames.append(np.concatenate([[t], sim.data.qpos]))
         roll, pitch = sim.roll_pitch()
         lim = math.radians(sc.topple_deg)
         if sim.body_touches_floor() or abs(roll) > lim or abs(pitch) > lim:
@@ -294,6 +296,8 @@ class _Loop:
     def on_sample(self, s: JointSample | ImuSample) -> None:
         if isinstance(s, JointSample):
             self._q = s.q
+            if self.executor is not None:
+                self.executor.on_joints(s.q)
             if self._walking and math.isnan(self.monitor_t) and self._rp is not None \
                     and not self.robot.cmap.contains_measured(s.q, *self._rp):
                 self.monitor_t = s.t

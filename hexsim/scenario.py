@@ -51,10 +51,10 @@ class Scenario:
     """
 
     plate_friction: float = 0.05
-    plate_size: tuple[float, float] = (0.20, 0.16)
+    plate_size: tuple[float, float] = (0.16, 0.16)
     plate_thickness: float = 0.002
     touchdown: int = 1
-    servo_kp: float = 11.0
+    servo_kp: float = 5.56
     floor_friction: float = 0.9
     stand_s: float = 0.5
     window_s: float = 2.0
@@ -125,8 +125,9 @@ class Trial:
         return f"{self.leg or 'plain'}/{self.condition}/{self.trial}"
 
 
-TRIAL_OFFSETS = ((0.0, 0.0), (0.015, -0.01), (-0.015, 0.01), (0.01, 0.01), (-0.01, -0.01))
-"""Plate offsets of trials 0, 1, 2, ... (cycled) [m]: the foot lands off-centre by up to 18 mm."""
+TRIAL_OFFSETS = ((0.0, 0.0), (0.01, -0.01), (-0.01, 0.01), (0.01, 0.01), (-0.01, -0.01))
+"""Plate offsets of trials 0, 1, 2, ... (cycled) [m]: the foot lands up to 14 mm off-centre.
+Small enough that the foot's previous landing (about 107 mm behind) stays off a 16 cm plate."""
 
 
 def trial_offset(trial: int) -> tuple[float, float]:

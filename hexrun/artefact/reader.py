@@ -14,9 +14,11 @@ URDF with an XML parser that runs no code. Nothing is unpickled or evaluated.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import re
+from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from datetime import datetime, timedelta
 from pathlib import Path
@@ -54,6 +56,14 @@ MAX_LINKS = 10_000
 """Most links (groups, datasets) a file may hold."""
 
 _THREAD_BYTES = 1 << 16  # hash arrays at least this large on the worker thread
+# What h5py raises when HDF5 cannot parse damaged metadata (object headers, heaps, B-trees):
+# it maps HDF5's error stack onto these built-in classes, from almost any call.
+_HDF5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
+# Attributes are read only when stored with the HDF5 type class of their kind: h5py can
+# crash the interpreter decoding a damaged variable-length (or other exotic) type.
+_ATTR_CLASSES = {"str": (h5py.h5t.STRING,), "int": (h5py.h5t.INTEGER,),
+                 "float": (h5py.h5t.FLOAT,),
+                 "index": (h5py.h5t.STRING, h5py.h5t.INTEGER, h5py.h5t.FLOAT)}
 _VERSION = re.compile(r"(\d{1,6})\.(\d{1,6})")
 _HEX64 = re.compile(r"[0-9a-f]{64}")
 
@@ -82,11 +92,23 @@ def load(path: str | Path, *, check_points: str = "sample") -> StableCache:
         return _Loader(f, str(path)).load(path, check_points)
 
 
-def _open(path: Path) -> h5py.File:
+@contextlib.contextmanager
+def _open(path: Path) -> Iterator[h5py.File]:
     try:
-        return h5py.File(path, "r")
-    except (OSError, ValueError) as exc:  # missing, unreadable, not HDF5, truncated
-        raise NotAnArtefactError(f"cannot open as an HDF5 file ({exc})", file=str(path)) from exc
+        f = h5py.File(path, "r")
+    except _HDF5_ERRORS as exc:  # missing, unreadable, not HDF5, truncated
+        raise NotAnArtefactError(_one_line(f"cannot open as an HDF5 file ({exc})"),
+                                 file=str(path)) from exc
+    try:
+        yield f
+    finally:
+        with contextlib.suppress(*_HDF5_ERRORS):  # never hide the error being reported
+            f.close()
+
+
+def _one_line(message: str) -> str:
+    """Messages quote HDF5 and file contents, which may hold line breaks: one line."""
+    return " ".join(message.split())
 
 
 # --------------------------------------------------------------------------- shared checks
@@ -202,7 +224,18 @@ class _Loader:
         self.digests: dict[str, str] = {}  # dataset -> its stored sha256
 
     def err(self, cls: type[ArtefactError], message: str, hdf5_path: str = "/") -> ArtefactError:
-        return cls(message, file=self.file, hdf5_path=hdf5_path)
+        return cls(_one_line(message), file=self.file, hdf5_path=hdf5_path)
+
+    @contextlib.contextmanager
+    def hdf5(self, where: str, what: str) -> Iterator[None]:
+        """h5py calls on the file's metadata: an HDF5 failure means the file is damaged."""
+        try:
+            yield
+        except ArtefactError:
+            raise
+        except _HDF5_ERRORS as exc:
+            raise self.err(NotAnArtefactError, f"cannot read {what}: the file is damaged "
+                           f"({type(exc).__name__}: {exc})", where) from exc
 
     def load(self, path: Path, check_points: str) -> StableCache:
         self.refuse_unsafe()
@@ -228,7 +261,7 @@ class _Loader:
             links.append((name, info.type))
             return True if len(links) > MAX_LINKS else None  # anything but None stops
 
-        try:
+        with self.hdf5("/", "the file's objects"):
             self.f.id.links.visit(visit, info=True)
             for name, kind in links:
                 where = "/" + name.decode("utf-8", "replace")
@@ -247,26 +280,29 @@ class _Loader:
                     raise self.err(UnsafeArtefactError,
                                    f"{problem}: cache artefacts must be self-contained (no soft "
                                    "or external links, virtual or external datasets)", where)
-        except (OSError, RuntimeError, KeyError, ValueError) as exc:
-            raise self.err(NotAnArtefactError, f"cannot list the file's objects ({exc})") from exc
 
     def attr(self, obj_path: str, name: str, kind: str,
              cls: type[ArtefactError] = ArtefactStructureError) -> Any:
         """A required scalar attribute of type ``kind`` ("str", "int" or "float")."""
-        obj = self.f if obj_path == "/" else self.f[obj_path]
         where = obj_path if obj_path.startswith("/") else "/" + obj_path
-        try:
-            shape = obj.attrs.get_id(name).shape
-        except KeyError:
-            raise self.err(cls, f"required attribute {name!r} is missing", where) from None
-        if shape != ():
-            raise self.err(ArtefactStructureError,
-                           f"attribute {name!r} must be a scalar {kind}, has shape {shape}", where)
-        try:
-            value = obj.attrs[name]
-        except (OSError, TypeError, ValueError) as exc:
-            raise self.err(ArtefactStructureError, f"attribute {name!r} cannot be read ({exc})",
-                           where) from exc
+        wrong_type = cls if kind == "str" and obj_path == "/" else ArtefactStructureError
+        with self.hdf5(where, f"attribute {name!r}"):
+            obj = self.f if obj_path == "/" else self.f[obj_path]
+            if name not in obj.attrs:
+                raise self.err(cls, f"required attribute {name!r} is missing", where)
+            shape, type_class = self.attr_header(obj, name)
+            if shape != ():
+                raise self.err(ArtefactStructureError,
+                               f"attribute {name!r} must be a scalar {kind}, has shape {shape}",
+                               where)
+            if type_class not in _ATTR_CLASSES[kind]:
+                raise self.err(wrong_type, f"attribute {name!r} must be a {kind}, stored with "
+                               f"HDF5 type class {type_class}", where)
+            try:
+                value = obj.attrs[name]
+            except (OSError, TypeError, ValueError) as exc:
+                raise self.err(ArtefactStructureError,
+                               f"attribute {name!r} cannot be read ({exc})", where) from exc
         if kind == "str" and isinstance(value, bytes | np.bytes_):
             try:
                 value = bytes(value).decode("utf-8")
@@ -277,10 +313,15 @@ class _Loader:
               "int": isinstance(value, np.integer | int) and not isinstance(value, bool),
               "float": isinstance(value, np.floating | float)}[kind]
         if not ok:
-            raise self.err(cls if kind == "str" and obj_path == "/" else ArtefactStructureError,
-                           f"attribute {name!r} must be a {kind}, got "
+            raise self.err(wrong_type, f"attribute {name!r} must be a {kind}, got "
                            f"{type(value).__name__} {value!r:.80}", where)
         return {"str": str, "int": int, "float": float}[kind](value)
+
+    @staticmethod
+    def attr_header(obj: h5py.HLObject, name: str) -> tuple[tuple[int, ...] | None, int]:
+        """An attribute's shape and HDF5 type class, from its header (nothing is read)."""
+        aid = obj.attrs.get_id(name)
+        return aid.shape, aid.get_type().get_class()
 
     def check_format(self) -> None:
         fmt = self.attr("/", S.A_FORMAT, "str", NotAnArtefactError)
@@ -310,7 +351,8 @@ class _Loader:
         """Required groups and attributes; the counts must be sane. Returns
         ``{"group/name": value}`` (root attributes under their bare name)."""
         for group in S.GROUPS:
-            obj = self.f.get(group)
+            with self.hdf5("/" + group, "the group"):
+                obj = self.f.get(group)
             if not isinstance(obj, h5py.Group):
                 what = "missing" if obj is None else f"a {type(obj).__name__}, not a group"
                 raise self.err(ArtefactStructureError, f"required group is {what}", "/" + group)
@@ -340,24 +382,28 @@ class _Loader:
                                       for name in (S.A_NQ, S.A_NLEGS, S.A_NPOINTS, S.A_NTREES)}
         out: dict[str, h5py.Dataset] = {}
         for name, (dtype, shape) in S.DATASETS.items():
-            ds = self.f.get(name)
-            if not isinstance(ds, h5py.Dataset):
-                what = "missing" if ds is None else f"a {type(ds).__name__}, not a dataset"
-                raise self.err(ArtefactStructureError, f"required dataset is {what}", "/" + name)
-            want = np.dtype(dtype)
-            if ds.dtype.kind != want.kind or ds.dtype.itemsize != want.itemsize:
-                raise self.err(ArtefactStructureError,
-                               f"dtype is {ds.dtype}, expected {want.str}", "/" + name)
-            self.check_shape(name, ds, shape, dims)
-            out[name] = self.check_stored(name, ds)
-        for name, obj in self.f[S.G_INDEX].items():
-            path = f"{S.G_INDEX}/{name}"
-            if not isinstance(obj, h5py.Dataset):
-                continue  # not an index array (a later minor version's extra)
-            if obj.dtype.kind not in "fiu" or obj.shape is None:
-                raise self.err(ArtefactStructureError,
-                               f"index arrays must be numeric, found dtype {obj.dtype}", "/" + path)
-            out[path] = self.check_stored(path, obj)
+            with self.hdf5("/" + name, "the dataset's header"):
+                ds = self.f.get(name)
+                if not isinstance(ds, h5py.Dataset):
+                    what = "missing" if ds is None else f"a {type(ds).__name__}, not a dataset"
+                    raise self.err(ArtefactStructureError, f"required dataset is {what}",
+                                   "/" + name)
+                want = np.dtype(dtype)
+                if ds.dtype.kind != want.kind or ds.dtype.itemsize != want.itemsize:
+                    raise self.err(ArtefactStructureError,
+                                   f"dtype is {ds.dtype}, expected {want.str}", "/" + name)
+                self.check_shape(name, ds, shape, dims)
+                out[name] = self.check_stored(name, ds)
+        with self.hdf5("/" + S.G_INDEX, "the index group"):
+            for name, obj in self.f[S.G_INDEX].items():
+                path = f"{S.G_INDEX}/{name}"
+                if not isinstance(obj, h5py.Dataset):
+                    continue  # not an index array (a later minor version's extra)
+                if obj.dtype.kind not in "fiu" or obj.shape is None:
+                    raise self.err(ArtefactStructureError,
+                                   f"index arrays must be numeric, found dtype {obj.dtype}",
+                                   "/" + path)
+                out[path] = self.check_stored(path, obj)
         return out
 
     def check_shape(self, name: str, ds: h5py.Dataset, shape: tuple[str | int, ...],
@@ -383,18 +429,18 @@ class _Loader:
             raise self.err(ArtefactStructureError,
                            f"declares {ds.size} elements, more than the limit of "
                            f"{S.MAX_ELEMENTS}", where)
+        # Schema 1.x stores data uncompressed (fletcher32 only adds to it), so a dataset
+        # never stores fewer bytes than it declares: reading allocates at most what the file
+        # holds (no compressed "bombs", no unwritten chunks read as fill values).
         stored = ds.id.get_storage_size()
-        if ds.compression is None and stored < ds.size * ds.dtype.itemsize:
+        if stored < ds.size * ds.dtype.itemsize:
             raise self.err(ArtefactStructureError,
                            f"declares {ds.size * ds.dtype.itemsize} bytes of data but stores "
-                           f"only {stored}", where)
-        digest = ds.attrs.get(S.A_SHA256)
-        if isinstance(digest, bytes | np.bytes_):
-            digest = bytes(digest).decode("ascii", "replace")
-        if not isinstance(digest, str) or _HEX64.fullmatch(digest) is None:
+                           f"only {stored} (schema 1.x data is not compressed)", where)
+        digest = self.attr(name, S.A_SHA256, "str")
+        if _HEX64.fullmatch(digest) is None:
             raise self.err(ArtefactStructureError,
-                           f"attribute {S.A_SHA256!r} is missing or not 64 lowercase hex digits",
-                           where)
+                           f"attribute {S.A_SHA256!r} is not 64 lowercase hex digits", where)
         self.digests[name] = digest
         return ds
 
@@ -432,7 +478,7 @@ class _Loader:
         try:
             if arr.size:
                 ds.id.read(h5py.h5s.ALL, h5py.h5s.ALL, arr)
-        except (OSError, RuntimeError) as exc:
+        except _HDF5_ERRORS as exc:
             raise self.err(ArtefactIntegrityError,
                            f"data cannot be read: damaged (fletcher32 checksum failed) or "
                            f"truncated ({exc})", "/" + name) from exc
@@ -555,14 +601,16 @@ class _Loader:
         prefix = S.G_INDEX + "/"
         arrays = {name[len(prefix):]: arr for name, arr in data.items()
                   if name.startswith(prefix)}
-        group = self.f[S.G_INDEX]
         attrs: dict[str, Any] = {}
-        for name in group.attrs:
-            if group.attrs.get_id(name).shape != ():
-                raise self.err(IndexCorruptError, f"attribute {name!r} must be a scalar",
-                               "/" + S.G_INDEX)
-            value = group.attrs[name]
-            attrs[name] = value.item() if isinstance(value, np.generic) else value
+        with self.hdf5("/" + S.G_INDEX, "the index attributes"):
+            group = self.f[S.G_INDEX]
+            for name in group.attrs:
+                shape, type_class = self.attr_header(group, name)
+                if shape != () or type_class not in _ATTR_CLASSES["index"]:
+                    raise self.err(IndexCorruptError, f"attribute {name!r} must be a scalar "
+                                   "number or string", "/" + S.G_INDEX)
+                value = group.attrs[name]
+                attrs[name] = value.item() if isinstance(value, np.generic) else value
         try:
             return KDIndex.from_arrays(points, arrays, attrs, file=self.file)
         except IndexCorruptError:

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 FORMAT = "hexstab-cache"
 SCHEMA_MAJOR = 1
-SCHEMA_MINOR = 0
+SCHEMA_MINOR = 1  # 1.1: optional /index/leaf_center
 SCHEMA_VERSION = f"{SCHEMA_MAJOR}.{SCHEMA_MINOR}"
 
 # root attributes

@@ -1,0 +1,104 @@
+"""The experiment's metrics, defined once and used for every condition (docs/experiments.md).
+
+All angles are B's *true* roll and pitch about L from the simulator, sampled at the IMU
+instants (100 Hz) -- not the noisy IMU stream the controller gets.
+
+- **Window.** ``[t_plate, t_plate + window_s)``: from the slipping foot's first contact with
+  the plate, the same length for every condition.
+- **sigma_roll, sigma_pitch** [deg]: the standard deviation (about the window's mean,
+  ddof 0) of roll and pitch over the window (paper, section 3.4 and Tables 1-4).
+- **peak_roll, peak_pitch** [deg]: the largest |roll|, |pitch| in the window; **rms_tilt**
+  [deg]: sqrt(mean(roll^2 + pitch^2)) in the window, the tilt about *level* (a robot that
+  freezes tilted has a small sigma but not a small rms).
+- **t_rec** [s] (eq. 5): ``t_c - t_s`` summed over the recoveries detected from the start
+  of the walk to the end of the window; ``t_s`` is the detection (the measurement time of
+  the sample that left M_constr), ``t_c`` the servo tick at which the gait continues (the
+  executor starts the blend back to the gait). NaN if some recovery never ended.
+- **attempts**: stabilisation attempts (RRT-Connect calls) in those recoveries; **recoveries**:
+  how many detections started one.
+- **toppled**: the body touched the floor, or |roll| or |pitch| exceeded the limit.
+- **false detections**: "detected" events in a walk on plain floor (no plate).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+
+class AngleStats(NamedTuple):
+    """Roll/pitch statistics over a window [deg]; n is the number of samples."""
+
+    sigma_roll: float
+    sigma_pitch: float
+    peak_roll: float
+    peak_pitch: float
+    rms_tilt: float
+    n: int
+
+
+class RecoveryStats(NamedTuple):
+    """Recoveries in a run: total t_rec [s] (NaN if one never ended), attempts, count."""
+
+    t_rec: float
+    attempts: int
+    recoveries: int
+    unrecovered: int
+
+
+def window_mask(t: np.ndarray, start: float, length: float) -> np.ndarray:
+    """(n,) True for samples with ``start <= t < start + length`` [s]."""
+    t = np.asarray(t, dtype=float)
+    return (t >= start) & (t < start + length)
+
+
+def angle_stats(truth: np.ndarray, start: float, length: float) -> AngleStats:
+    """Statistics of true roll and pitch over a window.
+
+    Args:
+        truth: (n, 3) rows (t [s], roll [rad], pitch [rad]).
+        start: window start [s] (NaN: no window, all NaN).
+        length: window length [s].
+    """
+    truth = np.asarray(truth, dtype=float).reshape(-1, 3)
+    if not math.isfinite(start):
+        return AngleStats(math.nan, math.nan, math.nan, math.nan, math.nan, 0)
+    w = window_mask(truth[:, 0], start, length)
+    if not np.any(w):
+        return AngleStats(math.nan, math.nan, math.nan, math.nan, math.nan, 0)
+    deg = np.degrees(truth[w, 1:])  # (m, 2)
+    sigma = deg.std(axis=0)
+    peak = np.abs(deg).max(axis=0)
+    rms = float(np.sqrt(np.mean(np.sum(deg**2, axis=1))))
+    return AngleStats(float(sigma[0]), float(sigma[1]), float(peak[0]), float(peak[1]), rms,
+                      int(w.sum()))
+
+
+def recovery_stats(recoveries: Iterable[tuple[float, float, int]], start: float,
+                   end: float) -> RecoveryStats:
+    """t_rec (eq. 5) and attempts of the recoveries detected in ``[start, end]`` [s].
+
+    Args:
+        recoveries: (t_detect, t_continue, attempts) per recovery; t_continue NaN if the
+            gait never continued.
+    """
+    chosen = [(a, b, n) for a, b, n in recoveries if start <= a <= end]
+    if not chosen:
+        return RecoveryStats(math.nan, 0, 0, 0)
+    open_ = sum(1 for _, b, _ in chosen if not math.isfinite(b))
+    t_rec = math.nan if open_ else float(sum(b - a for a, b, _ in chosen))
+    return RecoveryStats(t_rec, int(sum(n for _, _, n in chosen)), len(chosen), open_)
+
+
+def count_events(events: Iterable[dict[str, Any]], name: str = "detected") -> int:
+    """How many events of one kind (default: slip detections) a log holds."""
+    return sum(1 for e in events if e.get("event") == name)
+
+
+def mean_finite(values: Iterable[float]) -> float:
+    """Mean of the finite values (NaN if there are none)."""
+    v = np.array([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    return float(v.mean()) if v.size else math.nan
