@@ -9,8 +9,6 @@ import importlib.util
 import json
 import os
 import shutil
-import statistics
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -461,9 +459,10 @@ def test_a_stable_cache_copies_writable_arrays(artefact: Path) -> None:
 
 # --------------------------------------------------------------------------- load time
 @pytest.mark.slow
-def test_load_time_for_1e5_points(inputs: dict[str, Any], tmp_path: Path) -> None:
-    """Target: <= 100 ms on a workstation for 10^5 points (sample check included); the
-    assertion is looser so a busy CI machine does not fail it."""
+def test_an_artefact_of_1e5_points_loads_and_answers(inputs: dict[str, Any],
+                                                     tmp_path: Path) -> None:
+    """10^5 points round-trip and the loaded index answers like brute force. The load-time
+    figure (target <= 100 ms) is measured by bench/runtime.py, not asserted here."""
     f: Forest = inputs["forest"]
     n0, copies = len(f.points), -(-100_000 // len(f.points))
     rng = np.random.default_rng(0)
@@ -488,10 +487,7 @@ def test_load_time_for_1e5_points(inputs: dict[str, Any], tmp_path: Path) -> Non
                      tree=np.concatenate(tree)[:n])
     path = write_artefact(tmp_path / "big.h5", **{**inputs, "forest": big,
                                                   "index": KDIndex.build(P, leaf_size=32)})
-    times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        cache = load(path)
-        times.append(time.perf_counter() - t0)
+    cache = load(path)
     assert cache.n_points == n
-    assert statistics.median(times) < 0.3, times
+    assert np.array_equal(cache.points, P)
+    assert cache.index.verify_against_brute_force(P[::5000] + 1e-3, 0.1) == []

@@ -493,7 +493,7 @@ class _Loader:
         group, name = key.split("/")
         try:
             value = json.loads(attrs[key])
-        except json.JSONDecodeError as exc:
+        except (ValueError, RecursionError) as exc:  # JSONDecodeError; nesting too deep
             raise self.err(ArtefactValueError, f"attribute {name!r} is not JSON ({exc})",
                            "/" + group) from exc
         if (not isinstance(value, list) or not all(isinstance(s, str) and s for s in value)
@@ -506,7 +506,7 @@ class _Loader:
     def json_object(self, attrs: dict[str, Any], name: str) -> dict[str, Any]:
         try:
             value = json.loads(attrs[name])
-        except json.JSONDecodeError as exc:
+        except (ValueError, RecursionError) as exc:  # JSONDecodeError; nesting too deep
             raise self.err(ArtefactValueError, f"attribute {name!r} is not JSON ({exc})") from exc
         if not isinstance(value, dict):
             raise self.err(ArtefactValueError, f"attribute {name!r} must be a JSON object")
