@@ -52,3 +52,20 @@ def default_config() -> HexstabConfig:
 def robot(default_config: HexstabConfig) -> Robot:
     """The default robot (mode "both", as configured)."""
     return build_robot(default_config)
+
+
+@pytest.fixture(scope="session")
+def runtime_artefact(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real artefact for the runtime tests, built once per session (a few seconds):
+    24 seeds x 150 nodes of the default config. HEXSTAB_TEST_ARTEFACT names another file
+    (e.g. the full default artefact) to use instead."""
+    import os
+
+    from hexcache.build import build_cache
+
+    given = os.environ.get("HEXSTAB_TEST_ARTEFACT")
+    if given:
+        return Path(given)
+    out = tmp_path_factory.mktemp("runtime_artefact") / "cache.h5"
+    build_cache(load_config(DEFAULT_TOML), out, seeds=24, nodes_per_tree=150, jobs=2)
+    return out

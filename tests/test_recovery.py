@@ -8,7 +8,6 @@ along the ground in L (IK re-solved for that leg), kept only when outside M_cons
 from __future__ import annotations
 
 import dataclasses
-import os
 import subprocess
 import sys
 import textwrap
@@ -41,7 +40,6 @@ from hexrun.recovery import (
 from hexrun.recovery.problem import VIOLATION_SLACK, path_states
 
 ROOT = Path(__file__).resolve().parents[1]
-ARTEFACT = Path(os.environ.get("HEXSTAB_TEST_ARTEFACT", ROOT / "artifacts" / "phantomx_tripod.h5"))
 BUDGET = 0.05  # [s] RuntimeConfig.plan_budget
 
 
@@ -88,12 +86,9 @@ def synthetic_slips(cache: StableCache, n: int, seed: int, lo: float = 0.03, hi:
 
 
 @pytest.fixture(scope="session")
-def cache() -> StableCache:
-    """The real artefact (HEXSTAB_TEST_ARTEFACT overrides the path)."""
-    if not ARTEFACT.is_file():
-        pytest.fail(f"{ARTEFACT} is missing: hexcache build configs/phantomx_tripod.toml "
-                    f"--out {ARTEFACT}")
-    return load(ARTEFACT)
+def cache(runtime_artefact: Path) -> StableCache:
+    """A real artefact built for the session (conftest.runtime_artefact)."""
+    return load(runtime_artefact)
 
 
 @pytest.fixture(scope="session")
@@ -409,7 +404,7 @@ print(solved, marks[0], marks[1])
 def test_no_leak_messages_and_constant_memory_over_1000_plans(cache: StableCache) -> None:
     n = 1000
     code = textwrap.dedent(LEAK_SCRIPT).format(tests=str(Path(__file__).parent),
-                                               artefact=str(ARTEFACT), n=n)
+                                               artefact=str(cache.path), n=n)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, cwd=ROOT)
     assert out.returncode == 0, out.stderr

@@ -9,10 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexcache.build import build_cache
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
-from hexrun.config import RuntimeConfig, load_config
+from hexrun.config import RuntimeConfig
 from hexrun.recovery.ompl_planner import PlanResult
 from hexrun.stabiliser import Kind, Stabiliser
 
@@ -21,10 +20,8 @@ LEVEL = (1.0, 0.0, 0.0, 0.0)
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory: pytest.TempPathFactory) -> StableCache:
-    out = tmp_path_factory.mktemp("stab") / "cache.h5"
-    build_cache(load_config(CONFIG), out, seeds=16, nodes_per_tree=80, jobs=2)
-    return load(out)
+def cache(runtime_artefact: Path) -> StableCache:
+    return load(runtime_artefact)
 
 
 def quat(roll: float, pitch: float) -> tuple[float, float, float, float]:
