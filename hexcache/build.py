@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import tempfile
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import NamedTuple
 
@@ -53,10 +57,38 @@ def check_output_path(out: Path) -> None:
     parent = out.resolve().parent
     if not parent.is_dir():
         raise BuildError(f"cannot write {out}: folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise BuildError(f"cannot write {out}: folder {parent} is not writable")
     if out.is_dir():
         raise BuildError(f"cannot write {out}: it is a folder")
+    try:  # by trying: os.access says yes to root, and knows nothing of ACLs or quotas
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{out.name}.", suffix=".probe"):
+            pass
+    except OSError as exc:
+        raise BuildError(f"cannot write {out}: folder {parent} is not writable "
+                         f"({exc.strerror or exc})") from exc
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises ``KeyboardInterrupt`` like Ctrl-C, so that a build
+    stopped by ``kill`` or a supervisor also stops its workers and removes its temporary
+    file (Python's default SIGTERM ends the process at once, leaving both behind).
+
+    Only in the main thread, and only while SIGTERM has its default action: a handler the
+    application installed itself is left alone.
+    """
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def build_cache(
@@ -77,8 +109,20 @@ def build_cache(
 
     Raises:
         HexstabError: a bad config or cycle, a cycle outside M_stable, an unwritable output,
-            a failed worker. No partial output file is left behind.
+            a failed or killed worker. No partial output file is left behind, and a file
+            already at ``out`` is replaced only by a complete new one.
+        KeyboardInterrupt: Ctrl-C or SIGTERM (see :func:`sigterm_as_interrupt`); the workers
+            are stopped and nothing is written.
     """
+    with sigterm_as_interrupt():
+        return _build(config, out, cycle_path=cycle_path, seeds=seeds,
+                      nodes_per_tree=nodes_per_tree, seed=seed, jobs=jobs, mode=mode,
+                      progress=progress)
+
+
+def _build(config: HexstabConfig, out: Path, *, cycle_path: Path | None, seeds: int | None,
+           nodes_per_tree: int | None, seed: int | None, jobs: int | None, mode: str | None,
+           progress: Callable[[int, int, int, float], None] | None) -> BuildReport:
     t0 = time.perf_counter()
     out = Path(out)
     check_output_path(out)

@@ -11,18 +11,27 @@ Every edge is checked at states spaced at most ``check_step`` [rad] apart (see
 Determinism: OMPL's random generator can be seeded once per process, before any planner
 exists. Every tree is therefore grown in a fresh forked worker process seeded from
 (master seed, tree index), so the forest does not depend on the number of jobs.
+
+Interruption: a worker that dies (killed, out of memory) fails the build with a
+:class:`BuildError` instead of leaving it waiting for a tree that never comes; on any exit
+of :func:`grow_forest` (an error, ``KeyboardInterrupt``) the running workers are
+terminated and reaped. Workers ignore SIGINT (a terminal's Ctrl-C reaches the whole process
+group; the parent decides) and die on SIGTERM.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import NamedTuple
+from multiprocessing.connection import Connection, wait
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -206,6 +215,79 @@ def _work(index: int) -> tuple[int, Tree]:
     return index, tree
 
 
+def _worker_main(index: int, conn: Connection) -> None:
+    """A forked worker: grow tree ``index`` and send ``("ok", (index, tree))`` or
+    ``("error", message)`` back."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what Ctrl-C means
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends a worker at once
+    try:
+        result: tuple[str, Any] = ("ok", _work(index))
+    except Exception as exc:
+        result = ("error", f"{type(exc).__name__}: {exc}")
+    with contextlib.suppress(OSError):  # the parent is gone: nobody to tell
+        conn.send(result)
+    conn.close()
+
+
+def _exit_reason(code: int | None) -> str:
+    if code is not None and code < 0:
+        with contextlib.suppress(ValueError):
+            return f"killed by {signal.Signals(-code).name}"
+    return f"exit code {code}"
+
+
+def _run_workers(n: int, jobs: int) -> Iterator[tuple[int, Tree]]:
+    """Grow trees 0..n-1, each in a fresh forked process, at most ``jobs`` at a time, and
+    yield ``(index, tree)`` as they finish.
+
+    Each worker sends its tree through its own pipe, whose write end only that worker holds:
+    the pipe reports end-of-file when the worker dies before sending, so a dead worker is
+    noticed at once (a ``multiprocessing.Pool`` would wait for its task forever). Closing the
+    generator (an error, ``KeyboardInterrupt``) terminates and reaps the running workers.
+
+    Raises:
+        BuildError: a worker raised or died without sending its tree.
+    """
+    ctx = mp.get_context("fork")
+    todo = list(range(n - 1, -1, -1))
+    running: dict[Connection, tuple[int, Any]] = {}
+    try:
+        while todo or running:
+            while todo and len(running) < jobs:
+                index = todo.pop()
+                receive, send = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_worker_main, args=(index, send),
+                                   name=f"hexcache-tree-{index}", daemon=True)
+                running[receive] = (index, proc)
+                try:
+                    proc.start()
+                finally:
+                    send.close()  # the worker's end: EOF here once the worker is gone
+            for conn in wait(list(running)):
+                index, proc = running.pop(conn)
+                try:
+                    status, payload = conn.recv()
+                except Exception:  # EOF or a torn message: the worker died while sending
+                    status, payload = "died", None
+                finally:
+                    conn.close()
+                proc.join()
+                if status == "died":
+                    raise BuildError(f"the worker growing tree {index} died "
+                                     f"({_exit_reason(proc.exitcode)}); nothing was written")
+                if status != "ok":
+                    raise BuildError(f"the worker growing tree {index} failed: {payload}")
+                yield payload
+    finally:
+        for _, proc in running.values():
+            if proc.pid is not None:
+                proc.terminate()
+        for conn, (_, proc) in running.items():
+            if proc.pid is not None:
+                proc.join()
+            conn.close()
+
+
 def grow_forest(
     cmap: ConstraintMap,
     roots: np.ndarray,
@@ -238,18 +320,17 @@ def grow_forest(
     _JOB.update(cmap=cmap, roots=roots, params=params)
     trees: list[Tree | None] = [None] * len(roots)
     t0 = time.perf_counter()
-    ctx = mp.get_context("fork")
     nodes = 0
     try:
-        with ctx.Pool(processes=jobs, maxtasksperchild=1) as pool:
-            for done, (index, tree) in enumerate(pool.imap_unordered(_work, range(len(roots))), 1):
+        with contextlib.closing(_run_workers(len(roots), jobs)) as finished:
+            for done, (index, tree) in enumerate(finished, 1):
                 trees[index] = tree
                 nodes += len(tree.points)
                 if progress is not None:
                     progress(done, len(roots), nodes, time.perf_counter() - t0)
     except HexstabError:
         raise
-    except Exception as exc:  # a worker died or raised: nothing partial survives
+    except Exception as exc:  # e.g. no process could be started: nothing partial survives
         raise BuildError(f"a forest worker failed: {type(exc).__name__}: {exc}") from exc
     finally:
         _JOB.clear()

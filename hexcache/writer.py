@@ -247,7 +247,13 @@ def _dataset(f: h5py.File, name: str, arr: np.ndarray) -> None:
 
 
 def _write_file(tmp: str, plan: _Plan, where: list[str]) -> None:
-    with h5py.File(tmp, "w") as f:
+    """Build the HDF5 file in memory, then write its bytes to ``tmp`` with plain file I/O.
+
+    HDF5 defers its writes and reports a failing one (a full disk, a file size limit) only
+    as ignored errors while objects are released, then crashes closing the file (HDF5
+    2.0.0: a segmentation fault). ``write`` raises at once; the file holds the same bytes.
+    """
+    with h5py.File(tmp, "w", driver="core", backing_store=False) as f:
         where[0] = "/"
         for key, value in plan.root_attrs.items():
             f.attrs[key] = value
@@ -260,6 +266,12 @@ def _write_file(tmp: str, plan: _Plan, where: list[str]) -> None:
             where[0] = "/" + name
             _dataset(f, name, arr)
         where[0] = "/"
+        f.flush()
+        image = f.id.get_file_image()
+    with Path(tmp).open("wb") as fh:
+        fh.write(image)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def _write_atomically(path: Path, plan: _Plan) -> None:
@@ -269,12 +281,7 @@ def _write_atomically(path: Path, plan: _Plan) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         os.close(fd)
-        _write_file(tmp, plan, where)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        _write_file(tmp, plan, where)  # written and synced
         os.chmod(tmp, _file_mode(path))  # noqa: PTH101 - mkstemp gives 0600
         Path(tmp).replace(path)
         tmp = None

@@ -69,6 +69,8 @@ def check_joints(q: object, lower: np.ndarray, upper: np.ndarray, slack: float =
 
 def check_quaternion(quat: object, tolerance: float = 0.1) -> Reading:
     """IMU orientation (w, x, y, z): finite, norm within 1 +- ``tolerance`` (renormalised)."""
+    if isinstance(quat, str | bytes):  # "1000" would iterate to (1, 0, 0, 0)
+        return Reading(math.nan, None, "IMU sample is not a 4-element quaternion")
     try:
         w, x, y, z = (float(v) for v in quat)  # type: ignore[union-attr]
     except (TypeError, ValueError):

@@ -119,6 +119,7 @@ class Stabiliser:
         self._t_detect = math.nan
         self._t_done = math.nan
         self._attempts = 0
+        self._no_candidate = False
 
     # ------------------------------------------------------------------ sensor inputs
     def on_joints(self, t: float, q: object) -> Decision:
@@ -151,19 +152,29 @@ class Stabiliser:
 
     def on_imu_roll_pitch(self, t: float, roll: float, pitch: float) -> Decision:
         """An IMU sample given as roll and pitch [rad] (the convention of hexrun)."""
-        cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-        cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-        return self.on_imu(t, (cr * cp, sr * cp, cr * sp, -sr * sp))
+        try:
+            r, p = _finite_or_nan(roll), _finite_or_nan(pitch)
+            if math.isnan(r) or math.isnan(p):
+                return self._fault(_finite_or_nan(t), f"IMU: roll {roll!r:.40} and pitch "
+                                   f"{pitch!r:.40} must be finite numbers")
+            cr, sr = math.cos(r / 2), math.sin(r / 2)
+            cp, sp = math.cos(p / 2), math.sin(p / 2)
+            return self.on_imu(t, (cr * cp, sr * cp, cr * sp, -sr * sp))
+        except Exception as exc:
+            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
 
     def on_path_done(self, t: float) -> Decision:
         """The executor finished the last ``recover`` path at ``t`` [s]; re-check next."""
         try:
+            tf, why = check_time(t, -math.inf)
+            if why:  # a NaN here would make every later sample look stale or fresh
+                return self._fault(tf, f"path done: {why}")
             if self._mode is _Mode.EXECUTING:
                 self._mode = _Mode.SETTLING
-                self._t_done = float(t)
-                self.log.emit(t, "executed", plan_id=self._plan_id)
-            return self._tick(float(t)) if self._q is not None and self._rp is not None else \
-                self._fault(float(t), "waiting for sensors")
+                self._t_done = tf
+                self.log.emit(tf, "executed", plan_id=self._plan_id)
+            return self._tick(tf) if self._q is not None and self._rp is not None else \
+                self._fault(tf, "waiting for sensors")
         except Exception as exc:
             return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
 
@@ -211,44 +222,69 @@ class Stabiliser:
         self._mode = _Mode.RECOVERING
         self._t_detect = t
         self._attempts = 0
+        self._no_candidate = False
         self._candidates = self.stable_list.candidates()
 
-    def _next_candidate(self, t: float, q: np.ndarray) -> Candidate:
+    def _next_candidate(self, t: float, q: np.ndarray) -> Candidate | None:
         candidate = next(self._candidates, None) if self._candidates is not None else None
         if candidate is None:  # A exhausted (or empty): fall back to P around c_current
             self.log.emit(t, "list_exhausted", sets_in_list=len(self.stable_list))
             self._candidates = self._fallback(q)
-            candidate = next(self._candidates)
+            candidate = next(self._candidates, None)
         return candidate
 
     def _fallback(self, q: np.ndarray) -> Iterator[Candidate]:
-        """Points of P nearest c_current (radius doubling), then the walk of A again."""
-        for scale in (1.0, 2.0, 4.0, 8.0):
-            near = self.cache.index.query_radius(q, self.config.radius * scale)
-            if len(near) >= self.config.k:
-                d = np.linalg.norm(self.cache.points[near] - q, axis=1)
-                for j, i in enumerate(near[np.argsort(d)][: self.config.k]):
-                    yield Candidate(self.cache.points[i], -1, j, True)
-                break
-        yield from self.stable_list.candidates()
-        yield from self._fallback(q)
+        """Points of P nearest c_current (radius doubling: k of them, or what the widest
+        radius holds), then the walk of A again; round after round, while any of these
+        exists (empty when none does)."""
+        scales = (1.0, 2.0, 4.0, 8.0)
+        while True:
+            found = False
+            for scale in scales:
+                near = self.cache.index.query_radius(q, self.config.radius * scale)
+                if len(near) >= self.config.k or (scale == scales[-1] and len(near)):
+                    d = np.linalg.norm(self.cache.points[near] - q, axis=1)
+                    for j, i in enumerate(near[np.argsort(d)][: self.config.k]):
+                        found = True
+                        yield Candidate(self.cache.points[i], -1, j, True)
+                    break
+            for candidate in self.stable_list.candidates():
+                found = True
+                yield candidate
+            if not found:
+                return
 
     def _attempt(self, t: float, q: np.ndarray, roll: float, pitch: float) -> Decision:
         candidate = self._next_candidate(t, q)
+        if candidate is None:
+            reason = (f"no candidate: the list is empty and P has no point within "
+                      f"{8 * self.config.radius:g} rad of c_current")
+            if not self._no_candidate:  # once per detection, not on every call
+                self.log.emit(t, "no_candidate", message=reason)
+                self._no_candidate = True
+            return Decision(Kind.HOLD, t, reason=reason)
+        self._no_candidate = False
         self._attempts += 1
         t0 = time.perf_counter()
-        problem = build_recovery_problem(self.cmap, q, roll, pitch, candidate.q,
-                                         check_step=self._check_step)
-        result = self._planner.plan(problem, self.config.plan_budget)
-        fields = {"attempt": self._attempts, "set_age": candidate.set_age,
-                  "member": candidate.member, "from_cloud": candidate.from_cloud,
-                  "status": result.status, "plan_time_s": result.plan_time,
-                  "states_checked": result.states_checked}
-        if result.status != "solved" or result.path is None:
-            self.log.emit(t, "attempt", **fields, message=result.message)
-            return Decision(Kind.HOLD, t, reason=f"attempt {self._attempts}: {result.status}")
-        path = densify(self.cache.model, result.path, self.config.path_tip_step)
-        times = time_parameterise(path, self.config.joint_speed)
+        fields: dict[str, object] = {"attempt": self._attempts, "set_age": candidate.set_age,
+                                     "member": candidate.member,
+                                     "from_cloud": candidate.from_cloud}
+        try:  # a failing attempt, whatever failed, is a hold: the next call tries the next
+            problem = build_recovery_problem(self.cmap, q, roll, pitch, candidate.q,
+                                             check_step=self._check_step)
+            result = self._planner.plan(problem, self.config.plan_budget)
+            fields.update(status=result.status, plan_time_s=result.plan_time,
+                          states_checked=result.states_checked)
+            if result.status != "solved" or result.path is None:
+                self.log.emit(t, "attempt", **fields, message=result.message)
+                return Decision(Kind.HOLD, t, reason=f"attempt {self._attempts}: "
+                                f"{result.status}")
+            path = densify(self.cache.model, result.path, self.config.path_tip_step)
+            times = time_parameterise(path, self.config.joint_speed)
+        except Exception as exc:
+            fields.update(status="error", plan_time_s=time.perf_counter() - t0)
+            self.log.emit(t, "attempt", **fields, message=f"{type(exc).__name__}: {exc}")
+            return Decision(Kind.HOLD, t, reason=f"attempt {self._attempts}: error")
         self._plan_id += 1
         self.log.emit(t, "attempt", **fields, path_states=len(path),
                       path_length_rad=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),

@@ -177,6 +177,8 @@ class GaitExecutor:
             assert self._blend_from is not None and self._blend_to is not None
             blend = self.config.blend_s
             u = 1.0 if blend <= 0 else (t - self._t_blend) / blend
+            if u >= 1.0 - 1e-9:  # the tick that ends the blend (times are float sums)
+                u = 1.0
             w = min_jerk(u)
             self._last = (1.0 - w) * self._blend_from + w * self._blend_to
             if u >= 1.0:

@@ -40,6 +40,8 @@ from hexsim.scenario import (
 
 FRAME_LEG = "lf"
 """The leg whose trial-0 runs record frames for rendering (if it is in the protocol)."""
+FRAME_CONDITIONS = ("none", "both")
+"""... under these conditions."""
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,8 @@ class Protocol:
     def runs(self) -> list[Trial]:
         """Every run: slip runs (leg-major) then the plain-floor walks."""
         out = [Trial(leg, cond, trial=k, seed=trial_seed(k), offset=trial_offset(k),
-                     record_frames=(leg == FRAME_LEG and k == 0))
+                     record_frames=(leg == FRAME_LEG and k == 0
+                                    and cond in FRAME_CONDITIONS))
                for leg in self.legs for k in range(self.trials) for cond in self.conditions]
         if self.plain_walk:
             out += [Trial(None, cond, seed=trial_seed(0)) for cond in self.conditions
@@ -142,7 +145,9 @@ def slip_row(setup: Setup, ep: Episode) -> dict[str, Any]:
         "sigma_roll_deg": stats.sigma_roll, "sigma_pitch_deg": stats.sigma_pitch,
         "peak_roll_deg": stats.peak_roll, "peak_pitch_deg": stats.peak_pitch,
         "rms_tilt_deg": stats.rms_tilt, "window_samples": stats.n,
-        "t_rec_s": rec.t_rec, "attempts": rec.attempts, "recoveries": rec.recoveries,
+        "t_rec_s": rec.t_rec, "t_rec_total_s": rec.t_rec_total,
+        "attempts_per_recovery": rec.attempts_mean, "attempts": rec.attempts,
+        "recoveries": rec.recoveries,
         "unrecovered": rec.unrecovered, "detections": len(detections),
         "t_detect_s": (float(detections[0]["t"]) - t0) if detections else math.nan,
         "t_violation_s": ep.monitor_t - t0,
@@ -163,8 +168,9 @@ def plain_row(ep: Episode) -> dict[str, Any]:
         "condition": ep.trial.condition, "seed": ep.trial.seed,
         "walk_s": float(ep.tick_t[-1] - ep.t_walk) if len(ep.tick_t) else 0.0,
         "false_detections": count_events(ep.events, "detected"),
-        "faults": count_events(ep.events, "fault"),
+        "faults": count_events([e for e in ep.events if e["t"] >= ep.t_walk], "fault"),
         "t_violation_s": ep.monitor_t - ep.t_walk,
+        "constraint_usage": ep.monitor_peak,
         "sigma_roll_deg": float(deg[:, 0].std()), "sigma_pitch_deg": float(deg[:, 1].std()),
         "toppled": int(ep.toppled), "wall_s": ep.wall_s,
     }

@@ -17,6 +17,10 @@ from hexsim.report import CONDITION_TITLES, LEG_TITLES, PAPER_SIGMA, per_leg
 
 COLOURS = {"none": "black", "orientation": "tab:blue", "tips": "tab:orange",
            "both": "tab:green", "pid": "tab:purple"}
+STYLES = {"none": ("-", 2.4), "orientation": ("--", 1.3), "tips": ("-", 2.4),
+          "both": ("--", 1.3), "pid": ("-", 1.3)}
+"""(line style, width): curves that coincide (orientation = none, both = tips when the
+orientation limits never bind) stay visible."""
 
 
 def _pick(result: ExperimentResult, leg: str | None = None) -> dict[str, Outcome]:
@@ -72,7 +76,8 @@ def plot_fig9(result: ExperimentResult, path: Path, leg: str | None = None) -> P
         for c in ("none", "orientation", "tips", "both", "pid"):
             if c in runs:
                 tr = runs[c].traces["truth"]
-                ax.plot(tr[:, 0], np.degrees(tr[:, 1 + j]), color=COLOURS[c], lw=1.2,
+                ls, lw = STYLES[c]
+                ax.plot(tr[:, 0], np.degrees(tr[:, 1 + j]), color=COLOURS[c], ls=ls, lw=lw,
                         label=CONDITION_TITLES[c])
         if "both" in runs:  # recoveries of the "both" run
             for a, b, _ in runs["both"].traces["recoveries"]:

@@ -10,12 +10,15 @@ instants (100 Hz) -- not the noisy IMU stream the controller gets.
 - **peak_roll, peak_pitch** [deg]: the largest |roll|, |pitch| in the window; **rms_tilt**
   [deg]: sqrt(mean(roll^2 + pitch^2)) in the window, the tilt about *level* (a robot that
   freezes tilted has a small sigma but not a small rms).
-- **t_rec** [s] (eq. 5): ``t_c - t_s`` summed over the recoveries detected from the start
-  of the walk to the end of the window; ``t_s`` is the detection (the measurement time of
-  the sample that left M_constr), ``t_c`` the servo tick at which the gait continues (the
-  executor starts the blend back to the gait). NaN if some recovery never ended.
-- **attempts**: stabilisation attempts (RRT-Connect calls) in those recoveries; **recoveries**:
-  how many detections started one.
+- **t_rec** [s] (eq. 5): ``t_c - t_s`` of one recovery, ``t_s`` the detection (the
+  measurement time of the sample that left M_constr), ``t_c`` the servo tick at which the
+  gait continues (the executor starts the blend back to the gait); it includes every
+  attempt of that recovery. A run's t_rec is the mean over its recoveries detected from the
+  start of the walk to the end of the window (a paused robot can step on the plate again:
+  that is a new slip and a new recovery); **t_rec_total** is their sum. NaN if some
+  recovery never ended.
+- **attempts**: stabilisation attempts (planning calls, Algorithm 2's loop) per recovery,
+  and in total; **recoveries**: how many detections started one.
 - **toppled**: the body touched the floor, or |roll| or |pitch| exceeded the limit.
 - **false detections**: "detected" events in a walk on plain floor (no plate).
 """
@@ -41,9 +44,12 @@ class AngleStats(NamedTuple):
 
 
 class RecoveryStats(NamedTuple):
-    """Recoveries in a run: total t_rec [s] (NaN if one never ended), attempts, count."""
+    """Recoveries in a run: mean and total t_rec [s] (NaN if one never ended), attempts per
+    recovery and in total, the number of recoveries and of those that never ended."""
 
     t_rec: float
+    t_rec_total: float
+    attempts_mean: float
     attempts: int
     recoveries: int
     unrecovered: int
@@ -87,10 +93,12 @@ def recovery_stats(recoveries: Iterable[tuple[float, float, int]], start: float,
     """
     chosen = [(a, b, n) for a, b, n in recoveries if start <= a <= end]
     if not chosen:
-        return RecoveryStats(math.nan, 0, 0, 0)
+        return RecoveryStats(math.nan, math.nan, math.nan, 0, 0, 0)
     open_ = sum(1 for _, b, _ in chosen if not math.isfinite(b))
-    t_rec = math.nan if open_ else float(sum(b - a for a, b, _ in chosen))
-    return RecoveryStats(t_rec, int(sum(n for _, _, n in chosen)), len(chosen), open_)
+    total = math.nan if open_ else float(sum(b - a for a, b, _ in chosen))
+    attempts = int(sum(n for _, _, n in chosen))
+    return RecoveryStats(total / len(chosen), total, attempts / len(chosen), attempts,
+                         len(chosen), open_)
 
 
 def count_events(events: Iterable[dict[str, Any]], name: str = "detected") -> int:

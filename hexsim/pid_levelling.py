@@ -10,8 +10,9 @@ The controller here, at the IMU rate (100 Hz):
 - error ``e = (roll, pitch)`` measured by the IMU [rad] (target: level);
 - posing angles ``c = Kp e + Ki integral(e) dt + Kd de/dt`` [rad], the derivative taken on the
   measurement through a first-order low-pass of time constant ``d_filter_s``;
-- anti-windup: ``c`` is clamped to ``+-limit`` per axis, and the integral only integrates
-  when that does not push a clamped axis further (conditional integration);
+- anti-windup: ``c`` is clamped to ``+-limit`` per axis, and when an axis saturates its
+  integral is set back to the value that puts the output exactly on the limit (so a reversed
+  error leaves the limit at once);
 - posing: the gait's foot targets in B are rotated about B's origin,
   ``tips' = R_local_body(c_roll, c_pitch) @ tips`` (hexrun's ``Ry(pitch) Rx(roll)``). With
   ``c`` equal to the measured tilt this is exactly the pose that would level the body while the
@@ -100,10 +101,14 @@ class LevellingPid:
             rate = (e - self._last_e) / dt
             a = dt / (cfg.d_filter_s + dt)
             self._d_filtered += a * (rate - self._d_filtered)
-        unclamped = cfg.kp * e + cfg.ki * (self._integral + e * dt) + cfg.kd * self._d_filtered
-        pushing_out = (np.abs(unclamped) > cfg.limit) & (np.sign(e) == np.sign(unclamped))
-        self._integral += np.where(pushing_out, 0.0, e * dt)
-        c = cfg.kp * e + cfg.ki * self._integral + cfg.kd * self._d_filtered
+        self._integral += e * dt
+        rest = cfg.kp * e + cfg.kd * self._d_filtered
+        c = rest + cfg.ki * self._integral
+        if cfg.ki > 0:  # anti-windup: the integral stops where the output saturates
+            over = np.abs(c) > cfg.limit
+            edge = (np.sign(c) * cfg.limit - rest) / cfg.ki
+            self._integral = np.where(over, edge, self._integral)
+            c = rest + cfg.ki * self._integral
         self.correction = np.clip(c, -cfg.limit, cfg.limit)
         self._last_e, self._last_t = e, float(t)
         return self.correction.copy()

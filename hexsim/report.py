@@ -9,7 +9,8 @@ Files written by :func:`write_report` into the output folder:
   attempts), a summary over legs with the targets of issue 5, and false detections;
 - ``fig8.png``: roll and pitch during a slip without stabilisation (paper Fig. 8);
 - ``fig9.png``: (a) roll and (b) pitch during the same slip without stabilisation and with
-  each constraint set, and the PID baseline (paper Fig. 9);
+  each constraint set, and the PID baseline (paper Fig. 9); ``fig9_{leg}.png`` the same for
+  every slipping leg (trial 0);
 - ``fig_sigma.png``: sigma per leg and condition, ours and the paper's;
 - ``summary.json``: the summary numbers.
 """
@@ -20,11 +21,13 @@ import csv
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from hexsim.experiment import ExperimentResult
+from hexsim.experiment import ExperimentResult, Outcome, Protocol
 from hexsim.metrics import mean_finite
+from hexsim.scenario import Scenario, Trial
 
 LEG_TITLES = {"lf": "Front left", "rf": "Front right", "lm": "Middle left",
               "rm": "Middle right", "lr": "Rear left", "rr": "Rear right"}
@@ -67,12 +70,15 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
     conds = result.protocol.conditions
     legs = result.protocol.legs
     out: dict[str, Any] = {"conditions": {}, "legs": list(legs),
-                           "trials": result.protocol.trials, "wall_s": result.wall_s}
+                           "conditions_run": list(conds), "trials": result.protocol.trials,
+                           "jobs": result.protocol.jobs, "wall_s": result.wall_s,
+                           "scenario": asdict(result.protocol.scenario)}
     for c in conds:
         cr = [r for r in rows if r["condition"] == c]
         sig = {k: mean_finite(per_leg(rows, c, k).values())
                for k in ("sigma_roll_deg", "sigma_pitch_deg", "peak_roll_deg",
-                         "peak_pitch_deg", "rms_tilt_deg", "t_rec_s", "attempts")}
+                         "peak_pitch_deg", "rms_tilt_deg", "t_rec_s", "t_rec_total_s",
+                         "attempts_per_recovery", "attempts", "recoveries")}
         sig["topples"] = int(sum(int(r["toppled"]) for r in cr))
         sig["unrecovered"] = int(sum(int(r["unrecovered"]) for r in cr))
         sig["runs"] = len(cr)
@@ -89,14 +95,14 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
                 s[f"ratio_{axis}"] = b / v if v and math.isfinite(b) and v > 0 else math.nan
     both, pid = out["conditions"].get("both"), out["conditions"].get("pid")
     if both is not None and base is not None:
-        trec = [r["t_rec_s"] for r in rows if r["condition"] == "both"]
+        # every leg's mean t_rec no worse than the paper's slowest leg (Table 5: 1.49 s)
+        trec = [v for v in per_leg(rows, "both", "t_rec_s").values() if math.isfinite(v)]
         stab_topples = sum(out["conditions"][c]["topples"] for c in conds
                            if c in ("orientation", "tips", "both"))
         out["targets"] = {
             "sigma_2x": bool(both["ratio_roll"] >= 2 and both["ratio_pitch"] >= 2),
             "sigma_3x": bool(both["ratio_roll"] >= 3 and both["ratio_pitch"] >= 3),
-            "t_rec_within_paper": bool(all(math.isfinite(t) and t <= 1.49 for t in trec
-                                           if not math.isnan(t))
+            "t_rec_within_paper": bool(trec and all(t <= 1.49 for t in trec)
                                        and not both["unrecovered"]),
             "no_topples_with_stabilisation": stab_topples == 0,
             "zero_false_detections": bool(all(v == 0 for v in out["false_detections"].values())
@@ -143,21 +149,25 @@ def trec_table(rows: Sequence[dict[str, Any]], legs: Sequence[str],
     """Table 5: mean t_rec and mean attempts per leg and constraint set, ours and the paper's."""
     conds = [c for c in ("both", "tips", "orientation") if c in conditions]
     head = " | ".join(f"{c} (ours) | {c} (paper)" for c in conds)
-    lines = ["**Table 5.** Mean recovery time t_rec (eq. 5) with the mean number of "
-             "stabilisation attempts in brackets; `n/m` = runs of m that detected a slip "
-             "(a run without detection has no t_rec).", "",
+    lines = ["**Table 5.** Mean recovery time t_rec (eq. 5, per recovery) with the mean "
+             "number of stabilisation attempts per recovery in brackets, then the mean number "
+             "of recoveries per run (a paused robot may step on the plate again) and `n/m` = "
+             "runs of m that detected a slip (a run without detection has no t_rec).", "",
              f"| Slipping leg | {head} |", "| --- |" + " ---: | ---: |" * len(conds)]
     for leg in legs:
         cells = []
         for c in conds:
             lr = [r for r in rows if r["condition"] == c and r["leg"] == leg]
-            t = mean_finite(r["t_rec_s"] for r in lr if int(r["recoveries"]) > 0)
-            a = mean_finite(float(r["attempts"]) for r in lr if int(r["recoveries"]) > 0)
-            n = sum(1 for r in lr if int(r["recoveries"]) > 0)
+            det = [r for r in lr if int(r["recoveries"]) > 0]
+            t = mean_finite(float(r["t_rec_s"]) for r in det)
+            a = mean_finite(float(r["attempts_per_recovery"]) for r in det)
+            k = mean_finite(float(r["recoveries"]) for r in det)
+            n = len(det)
             open_ = sum(int(r["unrecovered"]) for r in lr)
             extra = f", {open_} unrecovered" if open_ else ""
             p = PAPER_TREC.get(leg, {}).get(c, (math.nan, math.nan))
-            cells.append(f"{_f(t, ' s')} ({_f(a, '', 1)}) {n}/{len(lr)}{extra} | "
+            cells.append(f"{_f(t, ' s')} ({_f(a, '', 1)}), {_f(k, '', 1)} rec., {n}/{len(lr)}"
+                         f"{extra} | "
                          f"{_f(p[0], ' s')} ({_f(p[1], '', 1)})")
         lines.append(f"| {LEG_TITLES.get(leg, leg)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -166,15 +176,17 @@ def trec_table(rows: Sequence[dict[str, Any]], legs: Sequence[str],
 def summary_table(s: dict[str, Any]) -> str:
     """Means over legs per condition, with the ratio to no stabilisation."""
     lines = ["| Condition | sigma roll | sigma pitch | ratio r / p (none / this) "
-             "| peak roll / pitch | rms tilt | t_rec | attempts | topples | runs with detection |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             "| peak roll / pitch | rms tilt | t_rec (per recovery) | attempts (per recovery) "
+             "| recoveries per run | topples | runs with detection |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for c, v in s["conditions"].items():
         ratio_r, ratio_p = v.get("ratio_roll", math.nan), v.get("ratio_pitch", math.nan)
         lines.append(
             f"| {CONDITION_TITLES[c]} | {_f(v['sigma_roll_deg'])} | {_f(v['sigma_pitch_deg'])} "
             f"| {_f(ratio_r, 'x')} / {_f(ratio_p, 'x')}"
             f" | {_f(v['peak_roll_deg'])} / {_f(v['peak_pitch_deg'])} | {_f(v['rms_tilt_deg'])} "
-            f"| {_f(v['t_rec_s'], ' s')} | {_f(v['attempts'], '', 1)} | {v['topples']}/{v['runs']}"
+            f"| {_f(v['t_rec_s'], ' s')} | {_f(v['attempts_per_recovery'], '', 1)} "
+            f"| {_f(v['recoveries'], '', 1)} | {v['topples']}/{v['runs']}"
             f" | {v['runs_with_detection']}/{v['runs']} |")
     return "\n".join(lines)
 
@@ -199,14 +211,27 @@ def tables_markdown(result: ExperimentResult) -> str:
         parts += ["", trec_table(rows, legs, conds)]
     if result.plain_rows:
         parts += ["", "**False detections** on plain floor (no plate):", "",
-                  "| Condition | walk | false detections | sensor faults |",
-                  "| --- | ---: | ---: | ---: |"]
+                  "| Condition | walk | false detections | sensor faults | most of M_constr used "
+                  "(1 = its boundary) |", "| --- | ---: | ---: | ---: | ---: |"]
         parts += [f"| {r['condition']} | {r['walk_s']:.0f} s | {r['false_detections']} | "
-                  f"{r['faults']} |" for r in result.plain_rows]
+                  f"{r['faults']} | {r['constraint_usage']:.2f} |" for r in result.plain_rows]
     return "\n".join(parts) + "\n"
 
 
 # --------------------------------------------------------------------------- files
+def _json_safe(value: Any) -> Any:
+    """NaN and inf become None (JSON null); numpy scalars become Python numbers."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Rows (dicts with the same keys) as a CSV file."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -228,12 +253,55 @@ def write_report(result: ExperimentResult, out: Path) -> dict[str, Path]:
     text = tables_markdown(result)
     (out / "tables.md").write_text(text, encoding="utf-8")
     files["tables"] = out / "tables.md"
-    (out / "summary.json").write_text(json.dumps(summary(result), indent=2, default=float)
+    (out / "summary.json").write_text(json.dumps(_json_safe(summary(result)), indent=2)
                                       + "\n", encoding="utf-8")
     files["summary"] = out / "summary.json"
     for name, fn in (("fig8", figures.plot_fig8), ("fig9", figures.plot_fig9)):
         p = fn(result, out / f"{name}.png")
         if p is not None:
             files[name] = p
+    for leg in result.protocol.legs:  # Fig. 9 for every slipping leg
+        p = figures.plot_fig9(result, out / f"fig9_{leg}.png", leg=leg)
+        if p is not None:
+            files[f"fig9_{leg}"] = p
     files["fig_sigma"] = figures.plot_sigma(result, out / "fig_sigma.png")
     return files
+
+
+def load_result(folder: Path) -> ExperimentResult:
+    """An experiment read back from the folder :func:`write_report` wrote (CSV, summary,
+    traces), so tables and figures can be redrawn without simulating again."""
+    import numpy as np
+
+    s = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    sc = dict(s["scenario"])
+    sc["plate_size"] = tuple(sc["plate_size"])
+    protocol = Protocol(legs=tuple(s["legs"]), trials=int(s["trials"]),
+                        conditions=tuple(s["conditions_run"]), jobs=int(s["jobs"]),
+                        scenario=Scenario(**sc))
+    traces = np.load(folder / "traces.npz")
+
+    def typed(row: dict[str, str]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in row.items():
+            try:
+                out[k] = int(v)
+            except ValueError:
+                try:
+                    out[k] = float(v)
+                except ValueError:
+                    out[k] = v
+        return out
+
+    outcomes = []
+    for name, is_slip in (("runs.csv", True), ("plain.csv", False)):
+        with (folder / name).open(encoding="utf-8") as f:
+            for row in map(typed, csv.DictReader(f)):
+                trial = Trial(str(row["leg"]) if is_slip else None, str(row["condition"]),
+                              trial=int(row.get("trial", 0)), seed=int(row["seed"]))
+                prefix = f"{trial.label}/"
+                arrays = {k[len(prefix):]: traces[k] for k in traces.files
+                          if k.startswith(prefix)}
+                outcomes.append(Outcome(trial, row, arrays))
+    return ExperimentResult(protocol, outcomes, np.zeros((0, 0, 2)), float(s["wall_s"]),
+                            tuple(s["legs"]))

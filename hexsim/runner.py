@@ -21,10 +21,9 @@ condition:
 - ``pid``: :class:`~hexsim.pid_levelling.LevellingPid` gets the IMU's roll and pitch and poses
   the gait's foot targets.
 
-Computing takes time on a robot. Each stabiliser call is timed (wall clock, times
-``Scenario.compute_scale``) on a single simulated CPU that handles one call after another,
-and its decision takes effect at the first servo tick after the call has finished. A
-300 ms planning attempt therefore really lets the robot slip for 300 ms.
+Computing takes time on a robot: each stabiliser call is timed and its decision takes
+effect at the first servo tick after the call has finished (:mod:`hexsim.controller`), so a
+300 ms planning attempt really lets the robot slip for 300 ms.
 
 Recorded for the metrics, from the simulator (never given to the controller): B's true
 roll and pitch at every IMU instant (100 Hz), topples, and the slipping foot's contact
@@ -35,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -43,19 +42,18 @@ import numpy as np
 from hexrun.artefact.cache import StableCache
 from hexrun.config import HexstabConfig
 from hexrun.robot import Robot
-from hexrun.stabiliser import Decision, Kind, Stabiliser
+from hexsim.controller import Controller
 from hexsim.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.gait import TripodGait
 from hexsim.mujoco_model import SimConfig, build_sim
-from hexsim.pid_levelling import LevellingPid, PidConfig
+from hexsim.pid_levelling import PidConfig
 from hexsim.scenario import (
-    STABILISER_CONDITIONS,
     Scenario,
     Trial,
     footholds_from_walk,
     landing_times,
 )
-from hexsim.sensors import ImuSample, JointSample, SensorConfig, SensorStreams
+from hexsim.sensors import SensorConfig, SensorStreams
 from hexsim.slip_plate import PlateConfig
 
 SERVO_HZ = 35.0
@@ -127,6 +125,8 @@ class Episode:
             the gait never continued.
         toppled: whether it toppled; t_topple its time [s] (nan otherwise).
         monitor_t: first joint sample outside M_constr in mode both (any condition) [s].
+        monitor_peak: the most of M_constr (mode both) the measured state used while walking
+            (1: on its boundary).
         pid_ik_failures: PID ticks whose posed targets were unreachable.
         compute_s: total controller computing time [s, wall].
         wall_s: wall time of the episode [s].
@@ -150,6 +150,7 @@ class Episode:
     toppled: bool = False
     t_topple: float = math.nan
     monitor_t: float = math.nan
+    monitor_peak: float = 0.0
     pid_ik_failures: int = 0
     compute_s: float = 0.0
     wall_s: float = 0.0
@@ -176,7 +177,9 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
     sim = build_sim(setup.config, sim_config, robot=setup.robot)
     sim.reset(gait.q(0.0))
     streams = SensorStreams(sim, SensorConfig(seed=trial.seed), record_truth=True)
-    loop = _Loop(setup, trial, gait, sc)
+    loop = Controller(setup.robot, setup.cache, setup.config.runtime, trial.condition,
+                      trial.seed, pid=setup.pid, compute_scale=sc.compute_scale,
+                      q_stand=gait.q(0.0))
     leg = None if trial.leg is None else setup.robot.model.leg_names.index(trial.leg)
     t_walk = sc.stand_s
     t_expected = math.nan if trial.leg is None else t_walk + landing_times(
@@ -240,131 +243,13 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
     ep.events = loop.events()
     ep.recoveries = loop.recoveries
     ep.monitor_t = loop.monitor_t
+    ep.monitor_peak = loop.monitor_peak
     ep.pid_ik_failures = 0 if loop.pid is None else loop.pid.ik_failures
     ep.compute_s = loop.compute_s
     ep.frames = np.array(frames) if trial.record_frames else None
     loop.close()
     ep.wall_s = time.perf_counter() - wall0
     return ep
-
-
-class _Loop:
-    """The controller side of one episode: stabiliser or PID, compute-time model, records."""
-
-    def __init__(self, setup: Setup, trial: Trial, gait: TripodGait, sc: Scenario) -> None:
-        self.robot = setup.robot
-        self.scale = sc.compute_scale
-        self.stab: Stabiliser | None = None
-        self.pid: LevellingPid | None = None
-        if trial.condition in STABILISER_CONDITIONS:
-            if setup.cache is None:
-                from hexrun.errors import ConfigError
-                raise ConfigError("experiment.artefact", None,
-                                  "a cache artefact for the stabiliser conditions")
-            runtime = replace(setup.config.runtime, mode=trial.condition, seed=trial.seed)
-            self.stab = Stabiliser(setup.cache, runtime)
-        elif trial.condition == "pid":
-            self.pid = LevellingPid(setup.robot.model, setup.pid)
-        self.executor: GaitExecutor | None = None
-        self.last_cmd = gait.q(0.0)
-        self.busy_until = 0.0  # the simulated controller CPU is busy until then [s]
-        self.pending: list[tuple[float, Decision]] = []  # (effective time, decision)
-        self.compute_s = 0.0
-        self.recoveries: list[tuple[float, float, int]] = []
-        self._open: float | None = None  # t_detect of the recovery going on
-        self._n_detected = 0
-        self._runner_events: list[dict[str, Any]] = []
-        self._q: np.ndarray | None = None
-        self._rp: tuple[float, float] | None = None
-        self.monitor_t = math.nan
-        self._walking = False
-
-    @property
-    def recovering(self) -> bool:
-        """A recovery has been detected and the gait has not continued yet."""
-        return self._open is not None or (self.stab is not None and self.stab.recovering)
-
-    def _call(self, t_arrival: float, fn: Any, *args: Any) -> None:
-        start = max(self.busy_until, t_arrival)
-        w0 = time.perf_counter()
-        d = fn(*args)
-        spent = (time.perf_counter() - w0) * self.scale
-        self.compute_s += spent
-        self.busy_until = start + spent
-        self.pending.append((self.busy_until, d))
-
-    def on_sample(self, s: JointSample | ImuSample) -> None:
-        if isinstance(s, JointSample):
-            self._q = s.q
-            if self.executor is not None:
-                self.executor.on_joints(s.q)
-            if self._walking and math.isnan(self.monitor_t) and self._rp is not None \
-                    and not self.robot.cmap.contains_measured(s.q, *self._rp):
-                self.monitor_t = s.t
-            if self.stab is not None:
-                self._call(s.t_arrival, self.stab.on_joints, s.t, s.q)
-        else:
-            self._rp = (s.roll, s.pitch)
-            if self.stab is not None:
-                self._call(s.t_arrival, self.stab.on_imu, s.t, s.quat)
-            elif self.pid is not None and self._walking:
-                self.pid.on_imu(s.t, s.roll, s.pitch)
-
-    def apply_due(self, t: float, *, walking: bool) -> None:
-        """Hand the decisions that are ready by tick ``t`` to the executor."""
-        self._walking = walking
-        due = [d for te, d in self.pending if te <= t]
-        self.pending = [(te, d) for te, d in self.pending if te > t]
-        if not walking or self.executor is None:
-            return  # standing: the stabiliser only learns the sensors
-        for d in due:
-            before = self.executor.mode
-            self.executor.on_decision(d, t)
-            self._open_recovery()
-            if d.kind is Kind.RESUME and before is not ExecutorMode.BLEND:
-                self._close_recovery(t)
-        self._open_recovery()
-
-    def path_done(self, t: float) -> None:
-        if self.stab is not None:
-            self._call(t, self.stab.on_path_done, t)
-
-    def _open_recovery(self) -> None:
-        """Open a recovery at a new "detected" event (one the executor has acted upon)."""
-        if self.stab is None:
-            return
-        detected = self.stab.log.of("detected")
-        if len(detected) > self._n_detected:
-            self._n_detected = len(detected)
-            if self._open is None:
-                self._open = float(detected[-1]["t"])
-
-    def _attempts_since(self, t_detect: float) -> int:
-        assert self.stab is not None
-        return sum(1 for e in self.stab.log.of("attempt") if e["t"] >= t_detect)
-
-    def _close_recovery(self, t: float) -> None:
-        if self._open is None or self.stab is None:
-            return
-        t_detect = self._open
-        attempts = self._attempts_since(t_detect)
-        self.recoveries.append((t_detect, t, attempts))
-        self._runner_events.append({"t": t, "event": "continued", "t_detect": t_detect,
-                                    "t_rec_s": t - t_detect, "attempts": attempts})
-        self._open = None
-
-    def events(self) -> list[dict[str, Any]]:
-        """The stabiliser's log and the runner's "continued" events, in time order; a
-        recovery still open at the end is recorded with t_continue = nan."""
-        if self._open is not None and self.stab is not None:
-            self.recoveries.append((self._open, math.nan, self._attempts_since(self._open)))
-            self._open = None
-        own = list(self.stab.log.events) if self.stab is not None else []
-        return sorted(own + self._runner_events, key=lambda e: float(e["t"]))
-
-    def close(self) -> None:
-        if self.stab is not None:
-            self.stab.close()
 
 
 def measure_footholds(setup: Setup, landings: int | None = None) -> np.ndarray:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import mmap
 import re
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -89,6 +90,9 @@ def load(path: str | Path, *, check_points: str = "sample") -> StableCache:
         raise ConfigError("check_points", check_points, f"one of {', '.join(CHECK_POINTS)}")
     path = Path(path)
     with _open(path) as f:
+        problem = _global_heap_problem(path)  # before HDF5 reads any string
+        if problem is not None:
+            raise NotAnArtefactError(f"damaged global heap: {problem}", file=str(path))
         return _Loader(f, str(path)).load(path, check_points)
 
 
@@ -104,6 +108,48 @@ def _open(path: Path) -> Iterator[h5py.File]:
     finally:
         with contextlib.suppress(*_HDF5_ERRORS):  # never hide the error being reported
             f.close()
+
+
+_GCOL = b"GCOL\x01\0\0\0"  # a global heap collection, version 1: where strings are stored
+_GCOL_HEADER = 16  # signature, version, reserved, collection size
+_OBJECT_HEADER = 16  # object index, reference count, reserved, object size
+
+
+def _global_heap_problem(path: Path) -> str | None:
+    """Why a global heap collection of the file would hang HDF5 or make it read outside the
+    collection, or None.
+
+    Every variable-length string attribute lives in a global heap collection. HDF5 (2.0.0
+    at least) parses one by stepping from each object header to the next by 16 bytes plus
+    the object's size rounded up to 8 (the free-space object, index 0: by its size), in
+    64-bit arithmetic and without checks: a damaged size can make that step 0 -- HDF5 then
+    loops forever, in C, holding the GIL, on the first string read -- or wrap it backwards,
+    or past the collection. This walks every collection the same way first and requires
+    what HDF5 writes: steps that end exactly at the collection's end (or leave less than an
+    object header there).
+    """
+    try:
+        with path.open("rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
+            at = mm.find(_GCOL)
+            while at >= 0:
+                size = int.from_bytes(mm[at + 8:at + _GCOL_HEADER], "little")
+                if _GCOL_HEADER <= size <= len(mm) - at:  # else HDF5 refuses it itself
+                    p = _GCOL_HEADER
+                    while size - p >= _OBJECT_HEADER:
+                        header = mm[at + p:at + p + _OBJECT_HEADER]
+                        index = int.from_bytes(header[:2], "little")
+                        length = int.from_bytes(header[8:], "little")
+                        step = (length if index == 0
+                                else _OBJECT_HEADER + -(-length // 8) * 8) % 2**64
+                        if not 0 < step <= size - p:
+                            return (f"the global heap object at byte {at + p} declares "
+                                    f"{length} bytes, which HDF5 would step over by {step} "
+                                    f"bytes in a collection of {size}")
+                        p += step
+                at = mm.find(_GCOL, at + 1)
+    except (OSError, ValueError):  # unreadable or empty: h5py has opened it, so it will say
+        return None
+    return None
 
 
 def _one_line(message: str) -> str:

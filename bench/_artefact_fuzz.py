@@ -1,0 +1,444 @@
+"""Mutations of the golden artefact, for fuzzing ``hexrun.artefact.reader.load`` (issue 6, §1).
+
+Each mutation writes one damaged copy of the current schema's golden file
+(``tests/data/golden_v<major>.<minor>.h5``) and returns a short description. Mutations draw
+every choice from a :class:`_draw.Draw`: numpy's generator in ``bench/reliability.py`` (case
+``i`` of seed ``s`` is reproducible on its own), Hypothesis in ``tests/test_fuzz_artefact.py``
+(which shrinks a failing case).
+
+Families:
+
+- bytes: bit flips anywhere, inside a dataset's stored chunk, or in the metadata between
+  chunks; truncation; overwriting with junk; inserting or deleting bytes; appending junk;
+  a file of junk (with or without the HDF5 signature);
+- h5py edits: attributes set to values of the wrong type, size or content, or deleted;
+  count attributes set to absurd values; datasets resized, reshaped, declared but never
+  written (up to 10^12 rows), compressed, retyped, or with NaN / inf / out-of-range values
+  (with a recomputed sha256, so the later checks are reached, or a stale one); objects
+  deleted, replaced, linked (soft, external, hard), virtual or external datasets.
+
+:func:`outcome` loads a file and names what happened: ``loaded``, the class name of a
+:class:`hexrun.errors.HexstabError`, or ``foreign:<class>`` for anything else (a bug).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+from _draw import Draw, RngDraw, pick
+
+from hexrun.artefact.schema import SCHEMA_VERSION
+
+REPO = Path(__file__).resolve().parents[1]
+GOLDEN = REPO / "tests" / "data" / f"golden_v{SCHEMA_VERSION}.h5"
+SIGNATURE = b"\x89HDF\r\n\x1a\n"
+__all__ = ["MUTATIONS", "Draw", "Golden", "RngDraw", "mutate", "outcome"]
+
+
+@dataclass(frozen=True)
+class Golden:
+    """The file to mutate and where things are in it.
+
+    Attributes:
+        data: the file's bytes.
+        chunks: (dataset, byte offset, stored bytes) of every stored chunk.
+        attributes: (object path, attribute name) of every attribute.
+        datasets: dataset paths. groups: group paths (without "/").
+    """
+
+    data: bytes
+    chunks: tuple[tuple[str, int, int], ...]
+    attributes: tuple[tuple[str, str], ...]
+    datasets: tuple[str, ...]
+    groups: tuple[str, ...]
+
+    @classmethod
+    def read(cls, path: Path = GOLDEN) -> Golden:
+        chunks: list[tuple[str, int, int]] = []
+        datasets: list[str] = []
+        groups: list[str] = []
+        with h5py.File(path, "r") as f:
+            attributes = [("/", name) for name in f.attrs]
+
+            def visit(name: str, obj: Any) -> None:
+                attributes.extend((name, a) for a in obj.attrs)
+                if isinstance(obj, h5py.Dataset):
+                    datasets.append(name)
+                    if obj.chunks is None:
+                        offset = obj.id.get_offset()
+                        if offset is not None:
+                            chunks.append((name, offset, obj.id.get_storage_size()))
+                    else:
+                        for i in range(obj.id.get_num_chunks()):
+                            info = obj.id.get_chunk_info(i)
+                            chunks.append((name, info.byte_offset, info.size))
+                else:
+                    groups.append(name)
+
+            f.visititems(visit)
+        return cls(path.read_bytes(), tuple(sorted(chunks, key=lambda c: c[1])),
+                   tuple(attributes), tuple(datasets), tuple(groups))
+
+    def metadata_spans(self) -> list[tuple[int, int]]:
+        """(start, stop) byte ranges outside every chunk: headers, heaps, B-trees."""
+        spans, at = [], 0
+        for _, offset, size in self.chunks:
+            if offset > at:
+                spans.append((at, offset))
+            at = max(at, offset + size)
+        if at < len(self.data):
+            spans.append((at, len(self.data)))
+        return spans
+
+
+# --------------------------------------------------------------------------- bytes
+def _flip_at(data: bytes, positions: list[int], draw: Draw) -> bytes:
+    b = bytearray(data)
+    for k in positions:
+        b[k] ^= 1 << draw.integer(0, 7)
+    return bytes(b)
+
+
+def flip(draw: Draw, g: Golden, out: Path) -> str:
+    positions = [draw.integer(0, len(g.data) - 1) for _ in range(draw.integer(1, 8))]
+    out.write_bytes(_flip_at(g.data, positions, draw))
+    return f"flip bits at {positions}"
+
+
+def flip_data(draw: Draw, g: Golden, out: Path) -> str:
+    name, offset, size = pick(draw, g.chunks)
+    k = offset + draw.integer(0, size - 1)  # the data or its fletcher32 checksum
+    out.write_bytes(_flip_at(g.data, [k], draw))
+    return f"flip a bit in /{name} at byte {k}"
+
+
+def flip_meta(draw: Draw, g: Golden, out: Path) -> str:
+    start, stop = pick(draw, g.metadata_spans())
+    positions = [draw.integer(start, stop - 1) for _ in range(draw.integer(1, 4))]
+    out.write_bytes(_flip_at(g.data, positions, draw))
+    return f"flip metadata bits at {positions}"
+
+
+def truncate(draw: Draw, g: Golden, out: Path) -> str:
+    n = draw.integer(0, len(g.data) - 1)
+    out.write_bytes(g.data[:n])
+    return f"truncate to {n} bytes"
+
+
+def overwrite(draw: Draw, g: Golden, out: Path) -> str:
+    k, n = draw.integer(0, len(g.data) - 1), draw.integer(1, 256)
+    fill = pick(draw, ("junk", "zeros", "ones"))
+    junk = draw.raw(n) if fill == "junk" else (b"\0" if fill == "zeros" else b"\xff") * n
+    out.write_bytes(g.data[:k] + junk + g.data[k + n:])
+    return f"overwrite {n} bytes at {k} with {fill}"
+
+
+def shift(draw: Draw, g: Golden, out: Path) -> str:
+    k, n = draw.integer(0, len(g.data) - 1), draw.integer(1, 64)
+    if draw.integer(0, 1):
+        out.write_bytes(g.data[:k] + draw.raw(n) + g.data[k:])
+        return f"insert {n} bytes at {k}"
+    out.write_bytes(g.data[:k] + g.data[k + n:])
+    return f"delete {n} bytes at {k}"
+
+
+def append(draw: Draw, g: Golden, out: Path) -> str:
+    n = draw.integer(1, 4096)
+    out.write_bytes(g.data + draw.raw(n))
+    return f"append {n} junk bytes"
+
+
+def junk_file(draw: Draw, g: Golden, out: Path) -> str:
+    head = pick(draw, ("none", "signature", "golden"))
+    prefix = {"none": b"", "signature": SIGNATURE,
+              "golden": g.data[:draw.integer(8, 4096)]}[head]
+    out.write_bytes(prefix + draw.raw(draw.integer(0, 4096)))
+    return f"junk file ({head} prefix)"
+
+
+# --------------------------------------------------------------------------- h5py edits
+def _text(draw: Draw, n: int) -> str:
+    return "".join(chr(draw.integer(32, 0x2FF)) for _ in range(draw.integer(0, n)))
+
+
+def attribute_value(draw: Draw) -> tuple[str, Any]:
+    """A value to store in an attribute: wrong types, sizes and contents."""
+    kind = draw.integer(0, 17)
+    if kind == 0:
+        return "a version", pick(draw, ("2.0", "0.9", "1.0", "1.99", "1", "x.y", "01.0", "1.0.0"))
+    if kind == 1:
+        return "a format", pick(draw, ("", "hexstab-cache", "anndata", "hexstab-cache\n"))
+    if kind == 2:
+        return "text", _text(draw, 64)
+    if kind == 3:
+        return "bytes", np.bytes_(draw.raw(draw.integer(1, 32)).replace(b"\0", b"x"))
+    if kind == 4:
+        return "int64", np.int64(draw.integer(-2**63, 2**63 - 1))
+    if kind == 5:
+        return "count", np.int64(pick(draw, (0, -1, 1, 2, 3, 6, 17, 18, 19, 79, 80, 81,
+                                             10**9, 10**12, 2**62)))
+    if kind == 6:
+        return "float64", np.float64(pick(draw, (math.nan, math.inf, -math.inf, 0.0, -1.0,
+                                                 1e-300, 1e300, 0.5, 1.6, 3.2)))
+    if kind == 7:
+        return "array", np.arange(draw.integer(0, 5), dtype=pick(draw, ("<i8", "<f8")))
+    if kind == 8:
+        return "bool", np.bool_(draw.integer(0, 1))
+    if kind == 9:
+        return "long text", "x" * draw.integer(1000, 200_000)
+    if kind == 10:
+        return "deep JSON", pick(draw, ("[", "{\"a\":")) * draw.integer(1000, 100_000)
+    if kind == 11:
+        return "JSON", pick(draw, ('{"a":', "[]", "{}", "null", '["lf","lf"]', "[1,2,3]",
+                                   '"s"', "NaN", "1e999", '["a\\nb"]', "[\n1\n]"))
+    if kind == 12:
+        return "small type", pick(draw, (np.float32(1.5), np.int8(3), np.uint64(2**64 - 1),
+                                         np.int32(18)))
+    if kind == 13:
+        return "complex", np.complex128(1 + 2j)
+    if kind == 14:
+        return "time", pick(draw, ("2025-03-01T12:00:00Z", "2025-03-01T12:00:00+01:00",
+                                   "yesterday", "2025-13-45T99:00:00Z", "2025-03-01"))
+    if kind == 15:
+        return "empty", h5py.Empty(pick(draw, ("<f8", "<i8")))
+    if kind == 16:
+        names = [_text(draw, 6) for _ in range(draw.integer(0, 20))]
+        return "names", json.dumps(names)
+    return "vlen ints", np.array([np.arange(draw.integer(0, 3))], dtype=h5py.vlen_dtype("<i8"))
+
+
+def _edit(g: Golden, out: Path, fn: Callable[[h5py.File], str]) -> str:
+    out.write_bytes(g.data)
+    try:
+        with h5py.File(out, "r+") as f:
+            return fn(f)
+    except (TypeError, ValueError, OSError, RuntimeError, KeyError, AttributeError) as exc:
+        out.write_bytes(g.data)  # h5py would not store it: the golden file, unchanged
+        return f"(not storable: {type(exc).__name__}) -> golden"
+
+
+def sha256_of(arr: np.ndarray) -> str:
+    data = np.ascontiguousarray(arr, dtype=arr.dtype.newbyteorder("<"))
+    return hashlib.sha256(data).hexdigest()
+
+
+def _replace(f: h5py.File, name: str, data: np.ndarray | None, *, sha: str | None,
+             **create: Any) -> None:
+    del f[name]
+    ds = f.create_dataset(name, data=data, **create)
+    if sha is not None:
+        ds.attrs["sha256"] = sha
+
+
+def set_attribute(draw: Draw, g: Golden, out: Path) -> str:
+    obj, name = pick(draw, g.attributes)
+    if draw.integer(0, 9) == 0:  # an unknown attribute on any object
+        obj, name = pick(draw, ("/", *g.groups, *g.datasets)), pick(draw, ("extra", "sha256"))
+    what, value = attribute_value(draw)
+
+    def fn(f: h5py.File) -> str:
+        f[obj].attrs[name] = value
+        return f"attribute {obj}@{name} = {what}"
+
+    return _edit(g, out, fn)
+
+
+def delete_attribute(draw: Draw, g: Golden, out: Path) -> str:
+    obj, name = pick(draw, g.attributes)
+
+    def fn(f: h5py.File) -> str:
+        del f[obj].attrs[name]
+        return f"delete attribute {obj}@{name}"
+
+    return _edit(g, out, fn)
+
+
+def counts(draw: Draw, g: Golden, out: Path) -> str:
+    name = pick(draw, ("nq", "n_legs", "n_points", "n_trees"))
+    value = pick(draw, (0, -1, 1, 2, 3, 5, 6, 17, 18, 36, 79, 81, 10**9, 10**12, 2**63 - 1))
+
+    def fn(f: h5py.File) -> str:
+        f.attrs[name] = np.int64(value)
+        return f"count {name} = {value}"
+
+    return _edit(g, out, fn)
+
+
+def resize(draw: Draw, g: Golden, out: Path) -> str:
+    name = pick(draw, g.datasets)
+    how = pick(draw, ("shorter", "longer", "empty", "reshape", "scalar", "compressed",
+                      "unwritten", "huge"))
+    fix_sha, fix_count = draw.integer(0, 3) > 0, draw.integer(0, 1)
+    pad = pick(draw, ("zeros", "copies", "nan", "junk"))
+
+    def fn(f: h5py.File) -> str:
+        arr = f[name][()]
+        old_sha = f[name].attrs.get("sha256")
+        n = arr.shape[0] if arr.ndim else 1
+        create: dict[str, Any] = {}
+        data: np.ndarray | None
+        if how == "shorter":
+            data = arr[:draw.integer(0, max(0, n - 1))]
+        elif how == "longer":
+            extra = arr[:draw.integer(1, n)].copy()
+            if pad == "zeros":
+                extra[...] = 0
+            elif pad == "nan" and extra.dtype.kind == "f":
+                extra[...] = np.nan
+            elif pad == "junk":
+                extra = np.frombuffer(draw.raw(extra.nbytes), dtype=arr.dtype).reshape(
+                    extra.shape).copy()
+            data = np.concatenate([arr, extra])
+        elif how == "empty":
+            data = arr[:0]
+        elif how == "reshape":
+            data = arr.reshape(-1) if arr.ndim > 1 else arr[:, None]
+        elif how == "scalar":
+            data = arr.reshape(-1)[:1].reshape(())
+        elif how == "compressed":
+            data = np.zeros_like(arr)
+            create = {"compression": "gzip", "chunks": True}
+        else:  # declared but never written: reading would allocate it from nothing
+            rows = n if how == "unwritten" else 10 ** draw.integer(6, 12)
+            shape = (rows, *arr.shape[1:])
+            data = None
+            create = {"shape": shape, "dtype": arr.dtype,
+                      "chunks": (min(rows, 1024), *arr.shape[1:])}
+        sha = (sha256_of(data) if data is not None and fix_sha
+               else (old_sha if draw.integer(0, 1) else "0" * 64))
+        _replace(f, name, data, sha=sha, **create)
+        if fix_count:  # let the shape check pass, to reach the later ones
+            rows = f[name].shape[0] if f[name].shape else 0
+            for count, table in (("n_points", ("forest/", "index/perm")), ("n_trees", ("seeds/",))):
+                if name.startswith(table):
+                    f.attrs[count] = np.int64(rows)
+        return f"resize /{name}: {how} ({pad}), sha {'fixed' if fix_sha else 'stale'}"
+
+    return _edit(g, out, fn)
+
+
+def retype(draw: Draw, g: Golden, out: Path) -> str:
+    name = pick(draw, g.datasets)
+    dtype = pick(draw, ("<f4", ">f8", "<i2", "<u8", "<i8", "<f8", ">i4", "|b1", "S8", "<c16"))
+    fix_sha = draw.integer(0, 3) > 0
+
+    def fn(f: h5py.File) -> str:
+        arr = f[name][()]
+        with np.errstate(all="ignore"):
+            data = arr.astype(dtype)
+        _replace(f, name, data, sha=sha256_of(data) if fix_sha else f[name].attrs["sha256"])
+        return f"retype /{name} to {dtype}"
+
+    return _edit(g, out, fn)
+
+
+def values(draw: Draw, g: Golden, out: Path) -> str:
+    name = pick(draw, g.datasets)
+    special = pick(draw, ("nan", "inf", "-inf", "-1", "0", "huge", "big", "junk", "swap"))
+    fix_sha = draw.integer(0, 4) > 0
+
+    def fn(f: h5py.File) -> str:
+        arr = f[name][()].copy()
+        if arr.size == 0:
+            return f"values of empty /{name}: unchanged"
+        flat = arr.reshape(-1)
+        idx = [draw.integer(0, flat.size - 1) for _ in range(draw.integer(1, 4))]
+        for i in idx:
+            with np.errstate(all="ignore"), contextlib.suppress(ValueError, OverflowError):
+                if special == "swap":
+                    j = draw.integer(0, flat.size - 1)
+                    flat[i], flat[j] = flat[j], flat[i]
+                elif special == "junk":
+                    flat[i] = np.frombuffer(draw.raw(flat.itemsize), dtype=flat.dtype)[0]
+                else:
+                    value = {"nan": np.nan, "inf": np.inf, "-inf": -np.inf, "-1": -1, "0": 0,
+                             "huge": 1e300, "big": 2**31 - 1}[special]
+                    flat[i] = np.array(value).astype(flat.dtype)
+        f[name][...] = arr
+        if fix_sha:
+            f[name].attrs["sha256"] = sha256_of(arr)
+        return f"values /{name}{idx} = {special}, sha {'fixed' if fix_sha else 'stale'}"
+
+    return _edit(g, out, fn)
+
+
+def structure(draw: Draw, g: Golden, out: Path) -> str:
+    how = pick(draw, ("delete", "dataset_to_group", "group_to_dataset", "soft", "external",
+                      "hard", "virtual", "external_storage", "move"))
+    target = pick(draw, (*g.datasets, *g.groups))
+
+    def fn(f: h5py.File) -> str:
+        if how == "delete":
+            del f[target]
+        elif how == "dataset_to_group":
+            del f[target]
+            f.create_group(target)
+        elif how == "group_to_dataset":
+            group = pick(draw, g.groups)
+            del f[group]
+            f[group] = np.arange(3.0)
+            return f"{how} /{group}"
+        elif how == "soft":
+            f[f"{pick(draw, g.groups)}/alias"] = h5py.SoftLink("/" + target)
+        elif how == "external":
+            f[f"{pick(draw, g.groups)}/ext"] = h5py.ExternalLink(out.name + ".other", "/x")
+        elif how == "hard":
+            f[f"{pick(draw, g.groups)}/alias"] = f[target]  # allowed: a second name
+        elif how == "virtual":
+            layout = h5py.VirtualLayout(shape=(4,), dtype="<f8")
+            layout[:] = h5py.VirtualSource(out.name + ".other", "x", shape=(4,))
+            f[pick(draw, g.groups)].create_virtual_dataset("virtual", layout)
+        elif how == "external_storage":
+            f[pick(draw, g.groups)].create_dataset(
+                "raw", shape=(8,), dtype="<f8", external=[(out.name + ".raw", 0, 64)])
+        else:  # moving a group into itself fails: the golden file then
+            f.move(target, f"{pick(draw, g.groups)}/moved")
+        return f"{how} /{target}"
+
+    return _edit(g, out, fn)
+
+
+MUTATIONS: dict[str, Callable[[Draw, Golden, Path], str]] = {
+    "flip": flip, "flip_data": flip_data, "flip_meta": flip_meta, "truncate": truncate,
+    "overwrite": overwrite, "shift": shift, "append": append, "junk_file": junk_file,
+    "set_attribute": set_attribute, "delete_attribute": delete_attribute, "counts": counts,
+    "resize": resize, "retype": retype, "values": values, "structure": structure,
+}
+
+
+def mutate(draw: Draw, g: Golden, out: Path) -> tuple[str, str, str]:
+    """Write one mutated copy of ``g`` to ``out``; returns (family, description,
+    check_points to load it with)."""
+    family = pick(draw, tuple(MUTATIONS))
+    description = MUTATIONS[family](draw, g, out)
+    return family, description, pick(draw, ("none", "sample", "sample", "all"))
+
+
+def outcome(path: Path, check_points: str = "sample") -> tuple[str, str]:
+    """("loaded" | an error class name | "foreign:<class>", detail) of loading ``path``."""
+    from hexrun.artefact.reader import load
+    from hexrun.errors import HexstabError
+
+    try:
+        load(path, check_points=check_points)
+    except HexstabError as exc:
+        if "\n" in str(exc):
+            return "foreign:MultiLineMessage", str(exc)[:300]
+        return type(exc).__name__, str(exc)[:300]
+    except BaseException as exc:  # the fuzz target: nothing else may escape
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return (f"foreign:{type(exc).__name__}",
+                f"{exc!s:.200} at {Path(where.filename).name}:{where.lineno}")
+    return "loaded", ""

@@ -1,0 +1,494 @@
+"""Sensor streams for the stabiliser (issue 6, §3): bad tick sequences and a long walk.
+
+:func:`tick_sequence` draws a random sequence of calls (``on_joints``, ``on_imu``,
+``on_imu_roll_pitch``, ``on_path_done``) from a :class:`_draw.Draw`: good samples of the gait
+cycle, slipped configurations, NaN and inf, wrong lengths, joint angles beyond the limits,
+non-unit and malformed quaternions, non-numeric values, timestamps that repeat, go
+backwards, jump ahead (a stream goes stale) or are not numbers, bursts, any interleaving.
+:class:`Checker` feeds one to a Stabiliser and checks every decision against the spec
+(``docs/runtime.md``), independently of the implementation's state machine:
+
+- no call raises, each returns a Decision within ``budget`` seconds;
+- a call with a bad sample (value or timestamp) returns FAULT, and so does a good one
+  while the other stream is missing or stale;
+- CONTINUE only when the latest accepted joints and IMU, both fresh, are inside M_constr;
+- a RECOVER path is finite, within the joint limits and timed strictly increasing.
+
+:func:`long_walk` walks the gait cycle for a given simulated time -- joints at 35 Hz, the
+predicted IMU orientation at 100 Hz -- with a slip every ~20 s (a stance tip displaced
+50-70 mm along the ground, by IK), "executes" each recovery by replaying the returned path
+on the joint stream, reports the end with ``on_path_done``, resumes the gait at the phase
+returned, and records call times, decisions, the stable list's length and VmRSS.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from _draw import Draw, pick, uniform
+
+from hexrun.artefact.cache import StableCache
+from hexrun.config import RuntimeConfig
+from hexrun.constraints import rotation_local_body
+from hexrun.errors import KinematicsError
+from hexrun.sensing import roll_pitch_from_quaternion
+from hexrun.stabiliser import Decision, Kind, Stabiliser
+
+RATE = {"joints": 35.0, "imu": 100.0}
+SLACK = 0.05  # [rad] readings this far beyond the joint limits are accepted (Stabiliser)
+QUAT_TOL = 0.1  # quaternion norm tolerance (hexrun.sensing.check_quaternion)
+
+
+def quaternion(roll: float, pitch: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of R = Ry(pitch) Rx(roll)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    return (cr * cp, sr * cp, cr * sp, -sr * sp)
+
+
+def vm_rss_kib() -> int:
+    """Resident memory of this process [KiB] (``VmRSS`` of /proc/self/status)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return -1
+
+
+def slip(cache: StableCache, q: np.ndarray, rng: np.random.Generator, *, lo: float = 0.050,
+         hi: float = 0.070, tries: int = 40) -> np.ndarray | None:
+    """``q`` with one stance tip displaced lo..hi [m] along the ground in L (IK), outside
+    M_constr (detected); None if no such slip is found in ``tries``."""
+    cmap, model = cache.cmap, cache.model
+    st = cmap.predict(q[None])
+    stance = np.flatnonzero(st.support.contact[0])
+    R = rotation_local_body(st.roll, st.pitch)[0]
+    for _ in range(tries):
+        leg = int(rng.choice(stance))
+        angle, dist = rng.uniform(0.0, 2 * np.pi), rng.uniform(lo, hi)
+        target = st.tips_in_local[0].copy()
+        target[leg, :2] += dist * np.array([np.cos(angle), np.sin(angle)])
+        try:
+            q_slip = model.solve_ik(target @ R, q)
+        except KinematicsError:
+            continue
+        if not cmap.in_constr(q_slip[None])[0]:
+            return q_slip
+    return None
+
+
+# --------------------------------------------------------------------------- bad ticks
+@dataclass(frozen=True)
+class World:
+    """What tick sequences are made of: the cycle, slips, limits."""
+
+    cycle: np.ndarray  # (n, nq)
+    slips: np.ndarray  # (m, nq) slipped configurations (detected)
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def of(cls, cache: StableCache, n_slips: int = 16, seed: int = 0) -> World:
+        rng = np.random.default_rng(seed)
+        slips = []
+        while len(slips) < n_slips:
+            q = slip(cache, cache.cycle_q[rng.integers(len(cache.cycle_q))], rng)
+            if q is not None:
+                slips.append(q)
+        return cls(np.asarray(cache.cycle_q), np.array(slips), np.asarray(cache.model.lower),
+                   np.asarray(cache.model.upper))
+
+
+@dataclass(frozen=True)
+class Tick:
+    """One call: ``stream`` ("joints", "imu", "imu_rp", "done"), the timestamp and value
+    passed, whether the value alone is invalid, and a description."""
+
+    stream: str
+    t: Any
+    value: Any
+    bad_value: bool
+    what: str
+
+
+def _joints(draw: Draw, w: World) -> tuple[Any, bool, str]:
+    nq = len(w.lower)
+    kind = pick(draw, ("cycle", "cycle", "cycle", "noisy", "slip", "slip", "plan", "random",
+                       "nan", "inf", "beyond", "huge", "short", "long", "text", "none",
+                       "complex", "ragged", "float32"))
+    j = draw.integer(0, nq - 1)
+    if kind in ("cycle", "noisy", "nan", "inf", "beyond", "huge", "float32"):
+        q = w.cycle[draw.integer(0, len(w.cycle) - 1)].copy()
+        if kind == "noisy":
+            q[j] += uniform(draw, -0.02, 0.02)
+        elif kind == "nan":
+            q[j] = math.nan
+        elif kind == "inf":
+            q[j] = pick(draw, (math.inf, -math.inf))
+        elif kind == "beyond":  # clearly past the accepted slack
+            q[j] = (w.upper[j] + SLACK + uniform(draw, 0.01, 5.0) if draw.integer(0, 1)
+                    else w.lower[j] - SLACK - uniform(draw, 0.01, 5.0))
+        elif kind == "huge":
+            q[j] = pick(draw, (1e300, -1e300, 1e20))
+        elif kind == "float32":
+            return q.astype(np.float32), False, kind
+        return q, kind in ("nan", "inf", "beyond", "huge"), kind
+    if kind == "slip":
+        return w.slips[draw.integer(0, len(w.slips) - 1)].copy(), False, kind
+    if kind == "plan":
+        return ("plan", uniform(draw, 0.0, 1.0)), False, kind  # along the last RECOVER path
+    if kind == "random":  # anywhere within the limits: mostly far from the cloud
+        f = np.array([uniform(draw, 0.0, 1.0, 1000) for _ in range(nq)])
+        return w.lower + f * (w.upper - w.lower), False, kind
+    if kind == "short":
+        return w.cycle[0][:draw.integer(0, nq - 1)].copy(), True, kind
+    if kind == "long":
+        return np.concatenate([w.cycle[0], np.zeros(draw.integer(1, 20))]), True, kind
+    bad = {"text": "x" * nq, "none": None, "complex": [1 + 1j] * nq,
+           "ragged": [[0.0, 0.0]] * (nq - 1) + [[0.0]]}[kind]
+    return bad, True, kind
+
+
+def _imu(draw: Draw) -> tuple[Any, bool, str]:
+    kind = pick(draw, ("level", "level", "tilt", "tilt", "big_tilt", "near_unit", "scaled",
+                       "zero", "nan", "inf", "short", "long", "text", "none", "digits"))
+    roll, pitch = uniform(draw, -0.05, 0.05), uniform(draw, -0.05, 0.05)
+    if kind == "level":
+        return (1.0, 0.0, 0.0, 0.0), False, kind
+    if kind == "big_tilt":
+        roll, pitch = uniform(draw, -1.4, 1.4), uniform(draw, -1.4, 1.4)
+    q = np.array(quaternion(roll, pitch))
+    if kind in ("tilt", "big_tilt"):
+        return tuple(q), False, kind
+    if kind == "near_unit":
+        return tuple(q * uniform(draw, 0.97, 1.03)), False, kind
+    if kind == "scaled":  # clearly outside the tolerance
+        s = (uniform(draw, 0.0, 1.0 - QUAT_TOL - 0.05) if draw.integer(0, 1)
+             else uniform(draw, 1.0 + QUAT_TOL + 0.05, 1e6))
+        return tuple(q * s), True, kind
+    if kind in ("nan", "inf"):
+        q[draw.integer(0, 3)] = math.nan if kind == "nan" else pick(draw, (math.inf, -math.inf))
+        return tuple(q), True, kind
+    bad = {"zero": (0.0, 0.0, 0.0, 0.0), "short": tuple(q[:draw.integer(0, 3)]),
+           "long": (*q, 0.0), "text": "abcd", "none": None, "digits": "1000"}[kind]
+    return bad, True, kind
+
+
+def _roll_pitch(draw: Draw) -> tuple[Any, bool, str]:
+    kind = pick(draw, ("small", "small", "big", "nan", "inf", "text", "none"))
+    if kind == "small":
+        return (uniform(draw, -0.05, 0.05), uniform(draw, -0.05, 0.05)), False, kind
+    if kind == "big":
+        return (uniform(draw, -1.4, 1.4), uniform(draw, -1.4, 1.4)), False, kind
+    bad = {"nan": math.nan, "inf": pick(draw, (math.inf, -math.inf)), "text": "x",
+           "none": None}[kind]
+    good = uniform(draw, -0.05, 0.05)
+    return ((bad, good) if draw.integer(0, 1) else (good, bad)), True, kind
+
+
+def tick_sequence(draw: Draw, world: World, max_ticks: int = 60) -> list[Tick]:
+    """A random sequence of sensor calls (see the module docstring)."""
+    clock = 0.0
+    ticks = []
+    for _ in range(draw.integer(1, max_ticks)):
+        stream = pick(draw, ("joints", "joints", "imu", "imu", "imu", "imu_rp", "done"))
+        period = 1.0 / RATE["joints" if stream == "joints" else "imu"]
+        timing = pick(draw, ("normal",) * 10 + ("same", "near", "back", "gap", "bad"))
+        if timing == "normal":
+            clock += period * uniform(draw, 0.5, 1.5)
+            t: Any = clock
+        elif timing == "same":
+            t = clock  # a burst: the same timestamp again
+        elif timing == "near":
+            clock += 1e-9 * draw.integer(1, 1000)
+            t = clock
+        elif timing == "back":
+            t = clock - uniform(draw, 1e-6, 2.0)
+        elif timing == "gap":  # the other stream (or both) goes stale
+            clock += uniform(draw, 0.06, 3.0)
+            t = clock
+        else:
+            t = pick(draw, (math.nan, math.inf, -math.inf, "soon", None, 1 + 2j))
+        if stream == "joints":
+            value, bad, what = _joints(draw, world)
+        elif stream == "imu":
+            value, bad, what = _imu(draw)
+        elif stream == "imu_rp":
+            value, bad, what = _roll_pitch(draw)
+        else:
+            value, bad, what = None, False, "done"
+        ticks.append(Tick(stream, t, value, bad, f"{stream} {what} t={timing}"))
+    return ticks
+
+
+def _number(t: Any) -> float | None:
+    if isinstance(t, bool):
+        return None
+    try:
+        tf = float(t)
+    except (TypeError, ValueError):
+        return None
+    return tf if math.isfinite(tf) else None
+
+
+@dataclass
+class Checker:
+    """Feeds ticks to a Stabiliser and checks the decisions against the spec."""
+
+    stab: Stabiliser
+    budget: float
+    call_times: list[float] = field(default_factory=list)
+    kinds: Counter[str] = field(default_factory=Counter)
+    violations: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        cfg = self.stab.config
+        self.timeout = {"joints": cfg.joint_timeout, "imu": cfg.imu_timeout}
+        self.last = {"joints": -math.inf, "imu": -math.inf}
+        self.q: np.ndarray | None = None
+        self.rp: tuple[float, float] | None = None
+        self.plan: np.ndarray | None = None
+        self.lower = np.asarray(self.stab.cache.model.lower)
+        self.upper = np.asarray(self.stab.cache.model.upper)
+
+    def _call(self, tick: Tick, value: Any) -> Decision | None:
+        s = self.stab
+        t0 = time.perf_counter()
+        try:
+            if tick.stream == "joints":
+                d = s.on_joints(tick.t, value)
+            elif tick.stream == "imu":
+                d = s.on_imu(tick.t, value)
+            elif tick.stream == "imu_rp":
+                d = s.on_imu_roll_pitch(tick.t, *value)
+            else:
+                d = s.on_path_done(tick.t)
+        except BaseException as exc:  # the property under test: nothing escapes
+            self.violations.append(f"{tick.what}: raised {type(exc).__name__}: {exc}")
+            return None
+        dt = time.perf_counter() - t0
+        self.call_times.append(dt)
+        if dt > self.budget:
+            self.violations.append(f"{tick.what}: took {dt * 1e3:.1f} ms > "
+                                   f"{self.budget * 1e3:.0f} ms")
+        if not isinstance(d, Decision) or not isinstance(d.kind, Kind):
+            self.violations.append(f"{tick.what}: returned {d!r}")
+            return None
+        self.kinds[d.kind.value] += 1
+        return d
+
+    def _fresh(self, t: float, streams: tuple[str, ...]) -> bool | None:
+        """Both streams present and fresh at t (None: too close to a timeout to say)."""
+        for name in streams:
+            age = t - self.last[name]
+            if abs(age - self.timeout[name]) < 1e-9:
+                return None
+            if age > self.timeout[name]:
+                return False
+        return True
+
+    def feed(self, tick: Tick) -> Decision | None:
+        value = tick.value
+        if isinstance(value, tuple) and value and value[0] == "plan":
+            plan = self.plan if self.plan is not None else self.stab.cache.cycle_q[:2]
+            value = plan[min(len(plan) - 1, int(value[1] * len(plan)))].copy()
+        t = _number(tick.t)
+        stream = "imu" if tick.stream == "imu_rp" else tick.stream
+        if tick.stream == "done":
+            accepted = t is not None
+        else:
+            accepted = t is not None and t > self.last[stream] and not tick.bad_value
+        q, rp = self.q, self.rp
+        if accepted and tick.stream == "joints":
+            q = np.asarray(value, dtype=float).reshape(-1)
+        elif accepted and tick.stream == "imu":
+            w, x, y, z = (float(v) for v in value)
+            n = math.sqrt(w * w + x * x + y * y + z * z)
+            rp = roll_pitch_from_quaternion(w / n, x / n, y / n, z / n)
+        elif accepted and tick.stream == "imu_rp":
+            rp = roll_pitch_from_quaternion(*quaternion(*value))
+        d = self._call(tick, value)
+        if d is None:
+            return None
+        if accepted and tick.stream != "done":
+            self.last[stream] = t  # type: ignore[assignment]
+            self.q, self.rp = q, rp
+        fresh = (self._fresh(t, ("joints", "imu")) if accepted and q is not None
+                 and rp is not None else False)
+        if d.kind is Kind.FAULT and d.reason.startswith("internal error"):
+            self.violations.append(f"{tick.what}: {d.reason}")
+        if fresh is False and d.kind is not Kind.FAULT:
+            why = "bad sample" if not accepted else "stale or missing stream"
+            self.violations.append(f"{tick.what}: {d.kind.value} on a {why} ({d.reason})")
+        if d.kind is Kind.CONTINUE and fresh and not self.stab.cmap.contains_measured(
+                self.q, *self.rp):  # type: ignore[arg-type, misc]
+            self.violations.append(f"{tick.what}: continue outside M_constr")
+        if d.kind is Kind.RECOVER:
+            path, times = d.path, d.times
+            ok = (path is not None and times is not None and np.all(np.isfinite(path))
+                  and np.all(path >= self.lower) and np.all(path <= self.upper)
+                  and times[0] == 0.0 and np.all(np.diff(times) > 0))
+            if not ok:
+                self.violations.append(f"{tick.what}: malformed recovery path")
+            self.plan = path
+        return d
+
+    def run(self, ticks: list[Tick]) -> None:
+        for tick in ticks:
+            self.feed(tick)
+
+
+# --------------------------------------------------------------------------- long walk
+@dataclass
+class _Gait:
+    """The nominal gait cycle as a function of time, resumable at any phase."""
+
+    cache: StableCache
+    period: float
+    offset: float = 0.0  # phase at t = 0
+
+    def phase(self, t: float) -> float:
+        return (self.offset + t / self.period) % 1.0
+
+    def __post_init__(self) -> None:
+        st = self.cache.cmap.predict(self.cache.cycle_q)  # the body's orientation [rad]
+        self._rp = np.stack([st.roll, st.pitch], axis=1)
+
+    def _at(self, t: float, table: np.ndarray) -> np.ndarray:
+        """Linear interpolation of a per-cycle-sample table at time t."""
+        phase, ph = self.phase(t), self.cache.cycle_phase
+        k = int(np.searchsorted(ph, phase, side="right")) - 1
+        k1 = (k + 1) % len(ph)
+        span = (ph[k1] - ph[k]) % 1.0 or 1.0
+        a = ((phase - ph[k]) % 1.0) / span
+        return (1 - a) * table[k] + a * table[k1]
+
+    def q(self, t: float) -> np.ndarray:
+        return self._at(t, self.cache.cycle_q)
+
+    def roll_pitch(self, t: float) -> tuple[float, float]:
+        roll, pitch = self._at(t, self._rp)
+        return float(roll), float(pitch)
+
+    def resume_at(self, t: float, phase: float) -> None:
+        self.offset = (phase - t / self.period) % 1.0
+
+
+def long_walk(cache: StableCache, seconds: float, *, config: RuntimeConfig | None = None,
+              slip_every: float = 20.0, seed: int = 0, rss_every: float = 60.0,
+              give_up_after: float = 10.0) -> dict[str, Any]:
+    """Walk for ``seconds`` of simulated time with a slip every ~``slip_every`` s."""
+    rng = np.random.default_rng(seed)
+    stab = Stabiliser(cache, config or RuntimeConfig(seed=seed))
+    gait = _Gait(cache, cache.cycle_period or 1.0)
+    cmap = cache.cmap
+    times = np.full(int(seconds * sum(RATE.values())) + 16, np.nan)  # resident up front
+    n_calls = 0
+    kinds: Counter[str] = Counter()
+    faults: Counter[str] = Counter()
+    rss: list[tuple[float, int]] = []
+    t_rec: list[float] = []
+    counts = Counter()
+    list_max = 0
+    mode, held, plan = "walk", None, None  # plan: (plan_id, t0, path, times)
+    t_slip = t_next_slip = slip_every * rng.uniform(0.8, 1.2)
+    next_t = {"joints": 1.0 / RATE["joints"], "imu": 1.0 / RATE["imu"]}
+    next_rss = 0.0
+    last_plan_id = 0
+    imu = (1.0, 0.0, 0.0, 0.0)
+
+    def q_now(t: float) -> np.ndarray:
+        if mode == "walk":
+            return gait.q(t)
+        if mode == "executing":
+            _, t0, path, ptimes = plan  # type: ignore[misc]
+            k = int(np.searchsorted(ptimes, t - t0, side="right")) - 1
+            return path[min(max(k, 0), len(path) - 1)]
+        return held  # type: ignore[return-value]
+
+    def handle(d: Decision, t: float) -> None:
+        nonlocal mode, plan, held, last_plan_id
+        kinds[d.kind.value] += 1
+        if d.kind is Kind.FAULT:
+            faults[d.reason.split(" (")[0]] += 1
+        elif d.kind is Kind.RECOVER and d.plan_id != last_plan_id:
+            last_plan_id = d.plan_id
+            plan, mode = (d.plan_id, t, d.path, d.times), "executing"
+            counts["plans"] += 1
+        elif d.kind is Kind.RESUME:
+            gait.resume_at(t, float(d.phase))  # type: ignore[arg-type]
+            if mode != "walk":
+                t_rec.append(t - t_slip)
+                counts["recovered"] += 1
+            mode = "walk"
+
+    def timed(fn: Any, *args: Any) -> Decision:
+        nonlocal n_calls
+        t0 = time.perf_counter()
+        d = fn(*args)
+        times[min(n_calls, len(times) - 1)] = time.perf_counter() - t0
+        n_calls += 1
+        return d
+
+    wall0 = time.perf_counter()
+    while True:
+        stream = min(next_t, key=next_t.__getitem__)
+        t = next_t[stream]
+        if t > seconds:
+            break
+        next_t[stream] += 1.0 / RATE[stream]
+        if t >= next_rss:
+            rss.append((t, vm_rss_kib()))
+            next_rss += rss_every
+        if mode == "executing":
+            _, t0, path, ptimes = plan  # type: ignore[misc]
+            if t >= t0 + ptimes[-1]:
+                handle(timed(stab.on_path_done, t0 + float(ptimes[-1])), t)
+                mode, held = "settling", path[-1]
+        elif mode == "walk" and t >= t_next_slip:
+            q_slip = slip(cache, gait.q(t), rng)
+            t_next_slip = t + slip_every * rng.uniform(0.8, 1.2)
+            if q_slip is not None:
+                mode, held, t_slip = "slipped", q_slip, t
+                counts["slips"] += 1
+        elif mode in ("slipped", "settling") and t - t_slip > give_up_after:
+            counts["not_recovered"] += 1  # the operator steps in: back to the gait
+            mode = "walk"
+        if stream == "joints":
+            q = q_now(t)
+            if mode == "walk":  # the body's orientation until the next joint sample
+                imu = quaternion(*gait.roll_pitch(t))
+            else:
+                st = cmap.predict(q[None])
+                imu = quaternion(float(st.roll[0]), float(st.pitch[0]))
+            d = timed(stab.on_joints, t, q)
+        else:
+            d = timed(stab.on_imu, t, imu)
+        handle(d, t)
+        list_max = max(list_max, len(stab.stable_list))
+    rss.append((seconds, vm_rss_kib()))
+    wall = time.perf_counter() - wall0
+    stab.close()
+    arr = times[:n_calls]
+    return {
+        "simulated_s": seconds, "wall_s": wall, "calls": n_calls,
+        "call_ms": {"median": float(np.median(arr) * 1e3),
+                    "p99": float(np.percentile(arr, 99) * 1e3),
+                    "p999": float(np.percentile(arr, 99.9) * 1e3),
+                    "max": float(arr.max() * 1e3)},
+        "decisions": dict(kinds.most_common()), "faults": dict(faults.most_common()),
+        "slips": counts["slips"], "plans": counts["plans"], "recovered": counts["recovered"],
+        "not_recovered": counts["not_recovered"],
+        "t_rec_s": {"median": float(np.median(t_rec)) if t_rec else None,
+                    "max": max(t_rec) if t_rec else None},
+        "stable_list_max": list_max, "stable_list_bound": stab.config.list_length,
+        "events_in_memory": len(stab.log.events),
+        "rss_kib": {"start": rss[0][1], "end": rss[-1][1],
+                    "min": min(v for _, v in rss), "max": max(v for _, v in rss)},
+        "rss_trace_kib": rss,
+    }

@@ -1,0 +1,393 @@
+"""Reliability checks of hexstab (issue 6): bad artefacts, bad sensor data, a long walk.
+
+Run from the repository root::
+
+    python bench/reliability.py --fuzz 10000        # mutated golden artefacts (§1)
+    python bench/reliability.py --ticks 10000       # random sensor tick sequences (§3)
+    python bench/reliability.py --long-run 3600     # one simulated hour with slips (§3)
+    python bench/reliability.py --fuzz-case 123     # replay one fuzz case, with a traceback
+
+Each section prints a summary and is merged into ``bench/results/reliability.json``
+(``--json PATH`` writes the sections of this run to PATH instead, ``-`` for stdout).
+
+- ``--fuzz N``: N mutations of ``tests/data/golden_v1.0.h5`` (``bench/_artefact_fuzz.py``),
+  each loaded by ``hexrun.artefact.reader.load`` in worker processes watched by this one, so
+  that a crash (a signal) or a hang (no answer within ``--timeout`` s) is recorded against
+  its case and the run goes on. Counts per outcome: ``loaded``, each HexstabError class,
+  ``foreign:<class>`` (any other exception: a bug), ``crash``, ``hang``.
+- ``--ticks N``: N random sequences of sensor calls (``bench/_sensor_streams.py``) fed to a
+  fresh Stabiliser each; invariant violations, decisions and the maximum call time.
+- ``--long-run S``: S seconds of simulated walking with a slip every ~20 s
+  (``bench/_sensor_streams.py``), in a fresh process: VmRSS at the start and the end, the
+  largest stable list, call times, recoveries; the process's stderr is searched for
+  nanobind's "leaked" messages at exit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import faulthandler
+import json
+import os
+import queue
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+BENCH = Path(__file__).resolve().parent
+sys.path.insert(0, str(BENCH))
+import _artefact_fuzz as fz  # noqa: E402
+import _sensor_streams as ss  # noqa: E402
+from _common import machine  # noqa: E402
+from _draw import RngDraw  # noqa: E402
+
+REPO = BENCH.parent
+RESULTS = BENCH / "results" / "reliability.json"
+DEFAULT_ARTEFACT = REPO / "artifacts" / "phantomx_tripod.h5"
+BAD = ("crash", "hang")
+TICK_OVERHEAD = 0.05
+"""[s] a call may take the planning budget plus this (densify, timing, a detection)."""
+
+
+# --------------------------------------------------------------------------- fuzz
+def _fuzz_worker(first: int, stop: int, seed: int) -> None:
+    """Run cases [first, stop) and report each as a JSON line (``start`` before loading)."""
+    faulthandler.enable()  # a crash leaves its C-level stack in the stderr file
+    golden = fz.Golden.read()
+    with tempfile.TemporaryDirectory(prefix="hexstab-fuzz-") as tmp:
+        out = Path(tmp) / "case.h5"
+        for case in range(first, stop):
+            print(json.dumps({"start": case}), flush=True)
+            try:
+                family, description, check_points = fz.mutate(fz.RngDraw(seed, case), golden,
+                                                              out)
+            except Exception as exc:  # a bug of the mutator, not of the reader
+                print(json.dumps({"case": case, "family": "?", "outcome":
+                                  f"mutator-error:{type(exc).__name__}", "detail": str(exc),
+                                  "description": "", "seconds": 0.0}), flush=True)
+                continue
+            t0 = time.perf_counter()
+            kind, detail = fz.outcome(out, check_points)
+            print(json.dumps({"case": case, "family": family, "outcome": kind,
+                              "detail": detail, "description": description,
+                              "seconds": time.perf_counter() - t0}), flush=True)
+
+
+def _supervise(cases: range, seed: int, timeout: float, records: list[dict[str, Any]],
+               lock: threading.Lock) -> None:
+    """Run ``cases`` in worker processes; a dead or silent worker is replaced after its
+    current case, which is recorded as a crash or a hang."""
+    case = cases.start
+    while case < cases.stop:
+        with tempfile.TemporaryFile("w+") as err:
+            proc = subprocess.Popen(
+                [sys.executable, str(Path(__file__).resolve()), "--fuzz-worker",
+                 f"{case}:{cases.stop}", "--seed", str(seed)],
+                stdout=subprocess.PIPE, stderr=err, text=True)
+            lines: queue.Queue[str | None] = queue.Queue()
+
+            def pump(stream: Any = proc.stdout, sink: queue.Queue[str | None] = lines) -> None:
+                for line in stream:
+                    sink.put(line)
+                sink.put(None)
+
+            threading.Thread(target=pump, daemon=True).start()
+            current: int | None = None
+            while True:
+                try:
+                    line = lines.get(timeout=timeout)
+                except queue.Empty:
+                    proc.kill()  # the worker this thread started
+                    proc.wait()
+                    bad = {"case": current if current is not None else case, "outcome": "hang",
+                           "detail": f"no answer within {timeout:g} s"}
+                    break
+                if line is None:
+                    proc.wait()
+                    bad = None
+                    if current is not None:
+                        err.seek(0)
+                        bad = {"case": current, "outcome": "crash",
+                               "detail": f"exit {proc.returncode}: {err.read()[-800:]}"}
+                    break
+                record = json.loads(line)
+                if "start" in record:
+                    current = record["start"]
+                    continue
+                current = None
+                case = record["case"] + 1
+                with lock:
+                    records.append(record)
+            if bad is not None:
+                replay = fz.mutate(fz.RngDraw(seed, bad["case"]), fz.Golden.read(),
+                                   Path(tempfile.mkdtemp()) / "replay.h5")
+                bad.update(family=replay[0], description=replay[1])
+                with lock:
+                    records.append(bad)
+                case = bad["case"] + 1
+            elif current is None and case < cases.stop and proc.returncode != 0:
+                case = cases.stop  # the worker failed before its first case: give up
+
+
+def fuzz(n: int, *, seed: int = 0, jobs: int = 2, timeout: float = 30.0) -> dict[str, Any]:
+    """Load ``n`` mutated golden artefacts (cases 0..n-1 of ``seed``) in ``jobs`` workers."""
+    t0 = time.perf_counter()
+    records: list[dict[str, Any]] = []
+    lock = threading.Lock()
+    step = -(-n // jobs)
+    threads = [threading.Thread(target=_supervise, args=(range(lo, min(n, lo + step)), seed,
+                                                         timeout, records, lock))
+               for lo in range(0, n, step)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    outcomes = Counter(r["outcome"] for r in records)
+    families: dict[str, Counter[str]] = {}
+    for r in records:
+        families.setdefault(r.get("family", "?"), Counter())[r["outcome"]] += 1
+    failures = sorted((r for r in records if r["outcome"] in BAD
+                       or r["outcome"].startswith(("foreign:", "mutator-error:"))),
+                      key=lambda r: r["case"])
+    slowest = max(records, key=lambda r: r.get("seconds", 0.0), default={})
+    return {
+        "cases": len(records), "requested": n, "seed": seed,
+        "seconds": time.perf_counter() - t0,
+        "outcomes": dict(outcomes.most_common()),
+        "by_family": {k: dict(v.most_common()) for k, v in sorted(families.items())},
+        "failures": failures[:50], "n_failures": len(failures),
+        "slowest_load_s": slowest.get("seconds", 0.0),
+        "slowest_case": {k: slowest.get(k) for k in ("case", "family", "description")},
+    }
+
+
+def print_fuzz(r: dict[str, Any]) -> None:
+    print(f"fuzz: {r['cases']} cases (seed {r['seed']}) in {r['seconds']:.1f} s; slowest load "
+          f"{r['slowest_load_s'] * 1e3:.1f} ms")
+    for kind, count in r["outcomes"].items():
+        print(f"  {kind:32s} {count:7d}")
+    print(f"  failures (crash, hang, foreign): {r['n_failures']}")
+    for f in r["failures"][:20]:
+        print(f"    case {f['case']} [{f.get('family')}] {f['outcome']}: {f.get('description')}"
+              f" -> {f.get('detail', '')[:160]}")
+        print(f"      replay: python bench/reliability.py --fuzz-case {f['case']} "
+              f"--seed {r['seed']}")
+
+
+def replay_case(case: int, seed: int) -> int:
+    """Write fuzz case ``case`` to ./fuzz_case_<case>.h5 and load it with a traceback."""
+    from hexrun.artefact.reader import load
+
+    out = Path(f"fuzz_case_{case}.h5").resolve()
+    family, description, check_points = fz.mutate(fz.RngDraw(seed, case), fz.Golden.read(), out)
+    print(f"case {case} [{family}]: {description}; check_points={check_points!r} -> {out}")
+    load(out, check_points=check_points)  # raises with the full traceback
+    print("loaded")
+    return 0
+
+
+# --------------------------------------------------------------------------- runtime
+def runtime_artefact(given: str | None) -> Path:
+    """The artefact the runtime checks use: ``given``, else the default one, else a small
+    one built now (24 seeds x 150 nodes, as the tests' ``runtime_artefact``)."""
+    if given:
+        return Path(given)
+    if DEFAULT_ARTEFACT.exists():
+        return DEFAULT_ARTEFACT
+    from hexcache.build import build_cache
+    from hexrun.config import load_config
+
+    out = Path(tempfile.mkdtemp(prefix="hexstab-reliability-")) / "cache.h5"
+    build_cache(load_config(REPO / "configs" / "phantomx_tripod.toml"), out, seeds=24,
+                nodes_per_tree=150, jobs=2)
+    return out
+
+
+def ticks(n: int, artefact: Path, *, seed: int = 0, plan_budget: float = 0.02
+          ) -> dict[str, Any]:
+    """``n`` random tick sequences, each fed to a fresh Stabiliser and checked."""
+    from hexrun.artefact.reader import load
+    from hexrun.config import RuntimeConfig
+    from hexrun.stabiliser import Stabiliser
+
+    cache = load(artefact)
+    world = ss.World.of(cache, seed=seed)
+    config = RuntimeConfig(plan_budget=plan_budget, seed=seed)
+    budget = plan_budget + TICK_OVERHEAD
+    t0 = time.perf_counter()
+    calls: list[float] = []
+    kinds: Counter[str] = Counter()
+    violations: list[dict[str, Any]] = []
+    for case in range(n):
+        stab = Stabiliser(cache, config)
+        checker = ss.Checker(stab, budget)
+        checker.run(ss.tick_sequence(RngDraw(seed, case), world))
+        stab.close()
+        calls += checker.call_times
+        kinds.update(checker.kinds)
+        violations += [{"case": case, "violation": v} for v in checker.violations]
+    arr = np.array(calls)
+    return {"sequences": n, "calls": len(calls), "seed": seed, "artefact": str(artefact),
+            "plan_budget_s": plan_budget, "budget_s": budget,
+            "seconds": time.perf_counter() - t0, "decisions": dict(kinds.most_common()),
+            "call_ms": {"median": float(np.median(arr) * 1e3),
+                        "p99": float(np.percentile(arr, 99) * 1e3),
+                        "max": float(arr.max() * 1e3)},
+            "n_violations": len(violations), "violations": violations[:50]}
+
+
+def print_ticks(r: dict[str, Any]) -> None:
+    c = r["call_ms"]
+    print(f"ticks: {r['sequences']} sequences, {r['calls']} calls in {r['seconds']:.1f} s; call "
+          f"time median {c['median']:.3f} ms, p99 {c['p99']:.2f} ms, MAX {c['max']:.2f} ms "
+          f"(budget {r['budget_s'] * 1e3:.0f} ms = plan budget {r['plan_budget_s'] * 1e3:.0f} "
+          f"ms + {TICK_OVERHEAD * 1e3:.0f} ms)")
+    print("  decisions: " + ", ".join(f"{k} {v}" for k, v in r["decisions"].items()))
+    print(f"  violations: {r['n_violations']}")
+    for v in r["violations"][:20]:
+        print(f"    case {v['case']}: {v['violation']}")
+
+
+def long_run(seconds: float, artefact: Path, *, seed: int = 0) -> dict[str, Any]:
+    """The long walk in a fresh process, whose stderr is searched for nanobind's leak
+    report at exit."""
+    run = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--long-run-worker",
+                          str(seconds), "--artefact", str(artefact), "--seed", str(seed)],
+                         capture_output=True, text=True, check=False)
+    if run.returncode != 0:
+        raise RuntimeError(f"the long run failed ({run.returncode}): {run.stderr[-2000:]}")
+    r = json.loads(run.stdout)
+    r["leak_lines"] = [line for line in run.stderr.splitlines() if "leak" in line.lower()]
+    r["artefact"] = str(artefact)
+    return r
+
+
+def _long_run_worker(seconds: float, artefact: Path, seed: int) -> None:
+    from hexrun.artefact.reader import load
+
+    result = ss.long_walk(load(artefact), seconds, seed=seed)
+    print(json.dumps(result))
+
+
+def long_run_problems(r: dict[str, Any], *, max_growth_kib: int = 3072) -> list[str]:
+    """What is wrong with a long run (empty: nothing): memory, the list, leaks, faults."""
+    problems = []
+    trace = r["rss_trace_kib"]
+    warm = trace[1][1] if len(trace) > 2 else trace[0][1]  # after the first minute
+    growth = r["rss_kib"]["end"] - warm
+    if growth > max_growth_kib:
+        problems.append(f"VmRSS grew by {growth} KiB after the first minute")
+    if r["stable_list_max"] > r["stable_list_bound"]:
+        problems.append(f"stable list reached {r['stable_list_max']} sets, bound "
+                        f"{r['stable_list_bound']}")
+    if r["leak_lines"]:
+        problems.append(f"leak report at exit: {r['leak_lines'][:3]}")
+    if r["not_recovered"]:
+        problems.append(f"{r['not_recovered']} of {r['slips']} slips not recovered")
+    if set(r["faults"]) - {"waiting for joints", "waiting for IMU"}:
+        problems.append(f"faults: {r['faults']}")
+    return problems
+
+
+def print_long_run(r: dict[str, Any]) -> None:
+    c, m = r["call_ms"], r["rss_kib"]
+    trace = r["rss_trace_kib"]
+    print(f"long run: {r['simulated_s']:.0f} s simulated in {r['wall_s']:.1f} s, {r['calls']} "
+          f"calls; call time median {c['median']:.3f} ms, p99.9 {c['p999']:.2f} ms, MAX "
+          f"{c['max']:.2f} ms")
+    print(f"  slips {r['slips']}, plans {r['plans']}, recovered {r['recovered']}, not "
+          f"recovered {r['not_recovered']}; t_rec median {r['t_rec_s']['median']} s")
+    print(f"  VmRSS start {m['start']} KiB, after 1 min {trace[1][1] if len(trace) > 1 else '-'}"
+          f" KiB, end {m['end']} KiB (min {m['min']}, max {m['max']})")
+    print(f"  stable list max {r['stable_list_max']} (bound {r['stable_list_bound']}); events "
+          f"in memory {r['events_in_memory']}; decisions {r['decisions']}; faults "
+          f"{r['faults']}")
+    print(f"  leak lines at exit: {len(r['leak_lines'])}")
+    for p in long_run_problems(r):
+        print(f"  PROBLEM: {p}")
+
+
+# --------------------------------------------------------------------------- output
+def _save(sections: dict[str, Any], target: str | None) -> None:
+    payload = {"machine": machine(), **sections}
+    if target == "-":
+        print(json.dumps(payload, indent=2, default=str))
+        return
+    path = Path(target) if target else RESULTS
+    merged = {}
+    if target is None and path.exists():
+        with contextlib.suppress(ValueError):
+            merged = json.loads(path.read_text(encoding="utf-8"))
+    merged.update(payload)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(merged, indent=2, default=str) + "\n", encoding="utf-8")
+    tmp.replace(path)
+    print(f"-> {path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--fuzz", type=int, metavar="N", help="fuzz cases to run")
+    ap.add_argument("--fuzz-case", type=int, metavar="I", help="replay one fuzz case")
+    ap.add_argument("--fuzz-worker", metavar="A:B", help=argparse.SUPPRESS)
+    ap.add_argument("--ticks", type=int, metavar="N", help="random tick sequences to check")
+    ap.add_argument("--plan-budget", type=float, default=0.02,
+                    help="planning budget of the --ticks Stabiliser [s]")
+    ap.add_argument("--long-run", type=float, metavar="S", help="simulated seconds to walk")
+    ap.add_argument("--long-run-worker", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--artefact", help="artefact for --ticks and --long-run (default: "
+                    "artifacts/phantomx_tripod.h5, else a small one built first)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--timeout", type=float, default=30.0,
+                    help="a fuzz case with no answer after this long is a hang [s]")
+    ap.add_argument("--json", metavar="PATH", help="write this run's sections here ('-': stdout)")
+    args = ap.parse_args(argv)
+    if args.fuzz_worker:
+        first, stop = (int(v) for v in args.fuzz_worker.split(":"))
+        _fuzz_worker(first, stop, args.seed)
+        return 0
+    if args.fuzz_case is not None:
+        return replay_case(args.fuzz_case, args.seed)
+    if args.long_run_worker is not None:
+        _long_run_worker(args.long_run_worker, Path(args.artefact), args.seed)
+        return 0
+    sections: dict[str, Any] = {}
+    failed = False
+    if args.fuzz:
+        sections["fuzz"] = r = fuzz(args.fuzz, seed=args.seed, jobs=args.jobs,
+                                    timeout=args.timeout)
+        print_fuzz(r)
+        failed |= r["n_failures"] > 0
+    if args.ticks or args.long_run:
+        artefact = runtime_artefact(args.artefact)
+    if args.ticks:
+        sections["ticks"] = r = ticks(args.ticks, artefact, seed=args.seed,
+                                      plan_budget=args.plan_budget)
+        print_ticks(r)
+        failed |= r["n_violations"] > 0
+    if args.long_run:
+        sections["long_run"] = r = long_run(args.long_run, artefact, seed=args.seed)
+        print_long_run(r)
+        failed |= bool(long_run_problems(r))
+    if not sections:
+        ap.print_help()
+        return 2
+    _save(sections, args.json)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

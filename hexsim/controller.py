@@ -1,0 +1,185 @@
+"""The controller side of an episode: what runs on the robot's computer, and how long it takes.
+
+A :class:`Controller` holds the controller under test -- hexrun's
+:class:`~hexrun.stabiliser.Stabiliser` (conditions ``orientation``, ``tips``, ``both``), the
+PID baseline (``pid``) or nothing (``none``) -- and feeds it the sensor samples. Stabiliser
+decisions go to the :class:`~hexsim.executor.GaitExecutor`.
+
+Compute-time model: the robot's computer handles one call after another. A call starts when
+its sample has arrived and the previous call has finished; it lasts its measured wall time
+times ``compute_scale``; its decision takes effect at the first servo tick after it ends.
+
+It also keeps, for the metrics only, the recoveries (a "detected" event the executor acted
+on, to the tick at which the gait continued) and a passive monitor: the first joint sample,
+while walking, whose measured state is outside M_constr in mode ``both`` (what a detector
+would have flagged, whatever the condition).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from hexrun.artefact.cache import StableCache
+from hexrun.config import RuntimeConfig
+from hexrun.errors import ConfigError
+from hexrun.robot import Robot
+from hexrun.stabiliser import Decision, Kind, Stabiliser
+from hexsim.executor import ExecutorMode, GaitExecutor
+from hexsim.pid_levelling import LevellingPid, PidConfig
+from hexsim.scenario import STABILISER_CONDITIONS
+from hexsim.sensors import ImuSample, JointSample
+
+
+class Controller:
+    """The controller under test in one episode, with the compute-time model.
+
+    Args:
+        robot: the robot (the detector monitor uses its constraint map, mode ``both``).
+        cache: the artefact (needed for the stabiliser conditions).
+        runtime: hexrun's run-time parameters; ``mode`` and ``seed`` are replaced.
+        condition: one of :data:`~hexsim.scenario.CONDITIONS`.
+        seed: the stabiliser's seed.
+        pid: the baseline's gains (condition ``pid``).
+        compute_scale: wall time -> simulated computing time factor.
+        q_stand: the standing command before the walk.
+
+    Attributes:
+        executor: the gait executor the decisions drive (set by the runner).
+        last_cmd: the last joint command sent (nq,) [rad].
+        compute_s: total computing time [s]. recoveries: (t_detect, t_continue, attempts).
+        monitor_t: first joint sample outside M_constr (mode both) while walking [s].
+        monitor_peak: the most of M_constr the measured state used while walking (1: on
+            its boundary; see :meth:`_monitor`).
+    """
+
+    def __init__(self, robot: Robot, cache: StableCache | None, runtime: RuntimeConfig,
+                 condition: str, seed: int, *, pid: PidConfig, compute_scale: float,
+                 q_stand: np.ndarray) -> None:
+        self.robot = robot
+        self.scale = compute_scale
+        self.stab: Stabiliser | None = None
+        self.pid: LevellingPid | None = None
+        if condition in STABILISER_CONDITIONS:
+            if cache is None:
+                raise ConfigError("experiment.artefact", None,
+                                  "a cache artefact for the stabiliser conditions")
+            self.stab = Stabiliser(cache, replace(runtime, mode=condition, seed=seed))
+        elif condition == "pid":
+            self.pid = LevellingPid(robot.model, pid)
+        self.executor: GaitExecutor | None = None
+        self.last_cmd = np.array(q_stand, dtype=float)
+        self.busy_until = 0.0  # the simulated controller CPU is busy until then [s]
+        self.pending: list[tuple[float, Decision]] = []  # (effective time, decision)
+        self.compute_s = 0.0
+        self.recoveries: list[tuple[float, float, int]] = []
+        self._open: float | None = None  # t_detect of the recovery going on
+        self._n_detected = 0
+        self._runner_events: list[dict[str, Any]] = []
+        self._q: np.ndarray | None = None
+        self._rp: tuple[float, float] | None = None
+        self.monitor_t = math.nan
+        self.monitor_peak = 0.0
+        self._walking = False
+
+    @property
+    def recovering(self) -> bool:
+        """A recovery has been detected and the gait has not continued yet."""
+        return self._open is not None or (self.stab is not None and self.stab.recovering)
+
+    def _call(self, t_arrival: float, fn: Any, *args: Any) -> None:
+        start = max(self.busy_until, t_arrival)
+        w0 = time.perf_counter()
+        d = fn(*args)
+        spent = (time.perf_counter() - w0) * self.scale
+        self.compute_s += spent
+        self.busy_until = start + spent
+        self.pending.append((self.busy_until, d))
+
+    def on_sample(self, s: JointSample | ImuSample) -> None:
+        if isinstance(s, JointSample):
+            self._q = s.q
+            if self.executor is not None:
+                self.executor.on_joints(s.q)
+            if self._walking and self._rp is not None:
+                self._monitor(s.t, s.q, *self._rp)
+            if self.stab is not None:
+                self._call(s.t_arrival, self.stab.on_joints, s.t, s.q)
+        else:
+            self._rp = (s.roll, s.pitch)
+            if self.stab is not None:
+                self._call(s.t_arrival, self.stab.on_imu, s.t, s.quat)
+            elif self.pid is not None and self._walking:
+                self.pid.on_imu(s.t, s.roll, s.pitch)
+
+    def _monitor(self, t: float, q: np.ndarray, roll: float, pitch: float) -> None:
+        """Track how much of M_constr (mode both) the measured state uses: the largest of
+        |tip - centre| / (D / 2) over legs and axes, |roll| / limit and |pitch| / limit
+        (1 = on the boundary)."""
+        c = self.robot.cmap.constraints
+        tips = self.robot.cmap.measured(q, roll, pitch).tips_in_local[0]
+        usage = max(float(np.max(np.abs(tips - c.centres_in_local) / c.outer_half)),
+                    abs(roll) / c.roll_limit, abs(pitch) / c.pitch_limit)
+        self.monitor_peak = max(self.monitor_peak, usage)
+        if usage > 1.0 and math.isnan(self.monitor_t):
+            self.monitor_t = t
+
+    def apply_due(self, t: float, *, walking: bool) -> None:
+        """Hand the decisions that are ready by tick ``t`` to the executor."""
+        self._walking = walking
+        due = [d for te, d in self.pending if te <= t]
+        self.pending = [(te, d) for te, d in self.pending if te > t]
+        if not walking or self.executor is None:
+            return  # standing: the stabiliser only learns the sensors
+        for d in due:
+            before = self.executor.mode
+            self.executor.on_decision(d, t)
+            self._open_recovery()
+            if d.kind is Kind.RESUME and before is not ExecutorMode.BLEND:
+                self._close_recovery(t)
+        self._open_recovery()
+
+    def path_done(self, t: float) -> None:
+        if self.stab is not None:
+            self._call(t, self.stab.on_path_done, t)
+
+    def _open_recovery(self) -> None:
+        """Open a recovery at a new "detected" event (one the executor has acted upon)."""
+        if self.stab is None:
+            return
+        detected = self.stab.log.of("detected")
+        if len(detected) > self._n_detected:
+            self._n_detected = len(detected)
+            if self._open is None:
+                self._open = float(detected[-1]["t"])
+
+    def _attempts_since(self, t_detect: float) -> int:
+        assert self.stab is not None
+        return sum(1 for e in self.stab.log.of("attempt") if e["t"] >= t_detect)
+
+    def _close_recovery(self, t: float) -> None:
+        if self._open is None or self.stab is None:
+            return
+        t_detect = self._open
+        attempts = self._attempts_since(t_detect)
+        self.recoveries.append((t_detect, t, attempts))
+        self._runner_events.append({"t": t, "event": "continued", "t_detect": t_detect,
+                                    "t_rec_s": t - t_detect, "attempts": attempts})
+        self._open = None
+
+    def events(self) -> list[dict[str, Any]]:
+        """The stabiliser's log and the runner's "continued" events, in time order; a
+        recovery still open at the end is recorded with t_continue = nan."""
+        if self._open is not None and self.stab is not None:
+            self.recoveries.append((self._open, math.nan, self._attempts_since(self._open)))
+            self._open = None
+        own = list(self.stab.log.events) if self.stab is not None else []
+        return sorted(own + self._runner_events, key=lambda e: float(e["t"]))
+
+    def close(self) -> None:
+        if self.stab is not None:
+            self.stab.close()

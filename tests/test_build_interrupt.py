@@ -1,0 +1,220 @@
+"""Interrupted and failing builds (issue 6, §2), with a real ``hexcache build`` process.
+
+Ctrl-C (SIGINT to the build, or to its whole process group as a terminal sends it),
+SIGTERM and a killed worker, mid-forest and mid-write, leave no partial artefact, no
+temporary file and no worker process, and an earlier artefact at the output path
+byte-identical; a full disk (RLIMIT_FSIZE in the child) or an unwritable folder gives one
+clear line and exit code 1.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from hexrun.artefact.reader import load
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "configs" / "phantomx_tripod.toml"
+GOLDEN = sorted((REPO / "tests" / "data").glob("golden_v*.h5"))[-1]
+HEXCACHE = Path(sys.executable).with_name("hexcache")
+LONG = ["--seeds", "4", "--nodes-per-tree", "3000", "--jobs", "2", "--quiet"]  # ~20 s
+SHORT = ["--seeds", "4", "--nodes-per-tree", "25", "--jobs", "2", "--quiet"]
+INTERRUPTED = "interrupted: nothing was written\n"
+
+# The CLI with a slow disk: every dataset takes 0.2 s to write, and a marker file appears
+# when writing starts, so a signal can be aimed at the write phase.
+SLOW_WRITE = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    import hexcache.writer as writer
+    real, marker = writer._dataset, Path(sys.argv.pop(1))
+    def slow(f, name, arr):
+        marker.touch()
+        time.sleep(0.2)
+        real(f, name, arr)
+    writer._dataset = slow
+    from hexcache.cli import app
+    app()
+""")
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _wait_for(condition: Callable[[], object], timeout: float = 60.0) -> object:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.02)
+    raise AssertionError("timed out")
+
+
+@pytest.fixture
+def earlier(tmp_path: Path) -> Path:
+    """An earlier artefact at the output path of the build."""
+    return Path(shutil.copy(GOLDEN, tmp_path / "cache.h5"))
+
+
+def _build(out: Path, args: list[str], **popen: object) -> subprocess.Popen[str]:
+    return subprocess.Popen([str(HEXCACHE), "build", str(CONFIG), "--out", str(out), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            **popen)  # type: ignore[call-overload]
+
+
+def _finish(proc: subprocess.Popen[str]) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=60)
+    return proc.returncode, out, err
+
+
+def _untouched(path: Path, before: bytes) -> None:
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name]  # no temporary file
+
+
+@pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "ctrl-c to the process group"])
+def test_interrupting_the_forest_leaves_the_earlier_artefact(how: str, earlier: Path) -> None:
+    before = earlier.read_bytes()
+    group = how.startswith("ctrl-c")
+    proc = _build(earlier, LONG, start_new_session=group)
+    workers = _wait_for(lambda: _children(proc.pid))
+    time.sleep(0.3)  # mid-tree
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)  # workers too, as a terminal's Ctrl-C
+    else:
+        proc.send_signal(signal.SIGINT if how == "SIGINT" else signal.SIGTERM)
+    code, out, err = _finish(proc)
+    assert (code, out, err) == (130, "", INTERRUPTED)
+    _untouched(earlier, before)
+    assert not any(_alive(w) for w in workers)  # type: ignore[union-attr]
+
+
+def test_a_killed_worker_fails_the_build_in_one_line(earlier: Path) -> None:
+    before = earlier.read_bytes()
+    proc = _build(earlier, LONG)
+    workers = _wait_for(lambda: _children(proc.pid))
+    time.sleep(0.3)
+    os.kill(workers[0], signal.SIGKILL)  # type: ignore[index]
+    code, out, err = _finish(proc)  # without the fix: waits for the lost tree forever
+    assert code == 1 and out == ""
+    assert err.startswith("error: the worker growing tree ") and err.count("\n") == 1, err
+    assert "(killed by SIGKILL); nothing was written" in err
+    _untouched(earlier, before)
+    assert not any(_alive(w) for w in workers)  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupting_the_write_leaves_the_earlier_artefact(sig: signal.Signals,
+                                                            earlier: Path) -> None:
+    before = earlier.read_bytes()
+    marker = earlier.with_name("writing")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SLOW_WRITE, str(marker), "build", str(CONFIG), "--out",
+         str(earlier), *SHORT], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for(marker.exists)
+    time.sleep(0.3)  # a few datasets into the temporary file
+    assert [p.name for p in earlier.parent.glob(".cache.h5.*.tmp")]  # it is being written
+    proc.send_signal(sig)
+    code, out, err = _finish(proc)
+    assert (code, out, err) == (130, "", INTERRUPTED)
+    marker.unlink()
+    _untouched(earlier, before)
+
+
+def _file_size_limit(limit: int) -> Callable[[], None]:
+    def preexec() -> None:  # in the child: a disk that is full after ``limit`` bytes
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return preexec
+
+
+def test_a_full_disk_gives_one_line_and_keeps_the_earlier_artefact(earlier: Path) -> None:
+    before = earlier.read_bytes()
+    proc = _build(earlier, SHORT, preexec_fn=_file_size_limit(32 * 1024))
+    code, out, err = _finish(proc)
+    assert code == 1 and out == ""
+    assert err.startswith(f"error: {earlier}:") and err.count("\n") == 1, err
+    assert "cannot write the artefact (File too large)" in err
+    _untouched(earlier, before)
+
+
+def _unwritable(tmp_path: Path, kind: str) -> Path:
+    if kind == "read-only folder":
+        if os.geteuid() == 0:
+            pytest.skip("root writes into read-only folders")
+        folder = tmp_path / "ro"
+        folder.mkdir()
+        folder.chmod(0o555)
+        return folder / "cache.h5"
+    folder = Path("/sys")  # root may "access" it but cannot create files there
+    try:
+        (folder / ".hexstab-probe").touch()
+    except OSError:
+        return folder / "cache.h5"
+    pytest.skip("/sys is writable here")
+
+
+@pytest.mark.parametrize("kind", ["read-only folder", "a folder root cannot write"])
+def test_an_unwritable_folder_fails_before_building(kind: str, tmp_path: Path) -> None:
+    out = _unwritable(tmp_path, kind)
+    t0 = time.monotonic()
+    code, stdout, err = _finish(_build(out, LONG))
+    assert code == 1 and stdout == ""
+    assert err.startswith(f"error: cannot write {out}: folder ") and err.count("\n") == 1, err
+    assert "is not writable" in err
+    assert time.monotonic() - t0 < 30  # refused up front, not after growing the forest
+    assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_at_any_moment_leaves_old_or_complete_new(sig: signal.Signals,
+                                                           earlier: Path) -> None:
+    """Signals spread over a whole build (start-up, forest, index, write, exit): the file
+    at the path is always either the earlier one or a complete new one."""
+    before = earlier.read_bytes()
+    args = ["--seeds", "4", "--nodes-per-tree", "200", "--jobs", "2", "--quiet"]
+    t0 = time.monotonic()
+    assert _finish(_build(earlier.with_name("timing.h5"), args))[0] == 0
+    earlier.with_name("timing.h5").unlink()
+    duration = time.monotonic() - t0
+    outcomes = {0: 0, 130: 0}
+    for k in range(12):
+        proc = _build(earlier, args)
+        time.sleep(duration * (k + 0.5) / 12)
+        proc.send_signal(sig)
+        code, _, err = _finish(proc)
+        assert code in outcomes, err
+        outcomes[code] += 1
+        assert sorted(p.name for p in earlier.parent.iterdir()) == [earlier.name], err
+        if code == 130:
+            assert err == INTERRUPTED
+            assert earlier.read_bytes() == before
+        else:  # finished before the signal: a complete, valid new artefact
+            assert load(earlier).n_points == 800
+            earlier.write_bytes(before)
+    assert outcomes[130] >= 6, outcomes

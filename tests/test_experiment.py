@@ -1,0 +1,239 @@
+"""The slip experiment: metrics on hand-made signals, the executor and the PID baseline on
+their own, and short closed-loop runs asserted on what the simulator measured."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from typer.testing import CliRunner
+
+from hexcache.build import build_cache
+from hexcache.cli import app
+from hexrun.artefact.reader import load
+from hexrun.config import HexstabConfig
+from hexrun.constraints import rotate_to_local
+from hexrun.errors import ConfigError
+from hexrun.robot import Robot
+from hexrun.stabiliser import Decision, Kind
+from hexsim.executor import ExecutorConfig, ExecutorMode, GaitExecutor, min_jerk
+from hexsim.experiment import Protocol
+from hexsim.gait import TripodGait
+from hexsim.metrics import angle_stats, count_events, recovery_stats, window_mask
+from hexsim.pid_levelling import LevellingPid, PidConfig
+from hexsim.report import load_result, write_report
+from hexsim.runner import Episode, Setup, measure_footholds, run_episode
+from hexsim.scenario import Scenario, Trial
+
+TICK = 1.0 / 35.0
+
+
+# --------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="session")
+def small_artefact(tmp_path_factory: pytest.TempPathFactory,
+                   default_config: HexstabConfig) -> Path:
+    """A small cache (12 trees x 200 nodes, a few seconds) of the default robot."""
+    out = tmp_path_factory.mktemp("cache") / "small.h5"
+    build_cache(default_config, out, seeds=12, nodes_per_tree=200, jobs=2)
+    return out
+
+
+@pytest.fixture(scope="module")
+def setup(default_config: HexstabConfig, robot: Robot, small_artefact: Path) -> Setup:
+    s = Setup(default_config, robot, load(small_artefact))
+    return replace(s, footholds=measure_footholds(s))
+
+
+@pytest.fixture(scope="module")
+def lm_runs(setup: Setup) -> dict[str, Episode]:
+    """The middle-left leg steps on the plate, without and with stabilisation (both)."""
+    return {c: run_episode(setup, Trial("lm", c, seed=1000)) for c in ("none", "both")}
+
+
+@pytest.fixture(scope="module")
+def gait(default_config: HexstabConfig, robot: Robot) -> TripodGait:
+    return TripodGait(robot, default_config.gait)
+
+
+# --------------------------------------------------------------------------- metrics
+def test_angle_stats_on_a_sine() -> None:
+    t = np.arange(0.0, 10.0, 0.01)
+    roll = np.radians(2.0) * np.sin(2 * np.pi * t)  # 2 deg amplitude, 1 Hz
+    pitch = np.full_like(t, np.radians(3.0))  # constant tilt: no variation
+    s = angle_stats(np.column_stack([t, roll, pitch]), start=2.0, length=4.0)
+    assert s.n == 400
+    assert s.sigma_roll == pytest.approx(2.0 / math.sqrt(2.0), rel=1e-3)
+    assert s.sigma_pitch == pytest.approx(0.0, abs=1e-9)
+    assert s.peak_roll == pytest.approx(2.0, rel=1e-3)
+    assert s.peak_pitch == pytest.approx(3.0)
+    assert s.rms_tilt == pytest.approx(math.sqrt(2.0 + 9.0), rel=1e-3)  # tilt about level
+    assert math.isnan(angle_stats(np.column_stack([t, roll, pitch]), math.nan, 1.0).sigma_roll)
+    assert list(window_mask(np.array([0.9, 1.0, 1.5, 2.0]), 1.0, 1.0)) == [False, True, True,
+                                                                           False]
+
+
+def test_recovery_stats_sum_episodes_and_flag_open_ones() -> None:
+    rec = [(1.0, 1.8, 1), (2.5, 3.0, 2), (9.0, 9.5, 1)]
+    s = recovery_stats(rec, 0.0, 5.0)  # the last one is outside the window
+    assert s == (pytest.approx(0.65), pytest.approx(1.3), 1.5, 3, 2, 0)
+    s = recovery_stats([(1.0, math.nan, 4)], 0.0, 5.0)
+    assert math.isnan(s.t_rec) and math.isnan(s.t_rec_total)
+    assert s.attempts == 4 and s.unrecovered == 1
+    assert recovery_stats([], 0.0, 1.0).recoveries == 0
+    assert count_events([{"event": "detected"}, {"event": "attempt"}, {"event": "detected"}]) == 2
+
+
+# --------------------------------------------------------------------------- executor
+def _recover(path: np.ndarray, times: np.ndarray, plan_id: int = 1) -> Decision:
+    return Decision(Kind.RECOVER, 0.0, path=path, times=times, plan_id=plan_id)
+
+
+def test_executor_walks_executes_a_path_and_blends_back(gait: TripodGait) -> None:
+    ex = GaitExecutor(gait, ExecutorConfig(blend_s=0.4, settle_s=0.1), t0=1.0)
+    q, done = ex.command(1.2)
+    np.testing.assert_allclose(q, gait.q(0.2))
+    assert not done and ex.mode is ExecutorMode.WALK
+    start = gait.q(0.25)
+    goal = start + 0.05
+    ex.on_decision(_recover(np.stack([start, goal]), np.array([0.0, 0.2])), 1.25)
+    assert ex.mode is ExecutorMode.PATH and ex.phase == pytest.approx(0.25)
+    np.testing.assert_allclose(ex.command(1.35)[0], start + 0.025)  # halfway along
+    assert ex.command(1.50)[1] is False  # last state commanded, still settling
+    q, done = ex.command(1.56)
+    np.testing.assert_allclose(q, goal)
+    assert done and ex.command(1.6)[1] is False  # reported once
+    # the same plan again changes nothing; resume blends with a minimum-jerk profile
+    ex.on_decision(_recover(np.stack([start, goal]), np.array([0.0, 0.2])), 1.6)
+    assert ex.mode is ExecutorMode.PATH
+    ex.on_decision(Decision(Kind.RESUME, 1.6, phase=0.4), 1.6)
+    target = gait.q(0.4)
+    np.testing.assert_allclose(ex.command(1.8)[0], goal + min_jerk(0.5) * (target - goal))
+    assert ex.mode is ExecutorMode.BLEND and ex.phase == pytest.approx(0.4)
+    np.testing.assert_allclose(ex.command(2.0)[0], target)
+    assert ex.mode is ExecutorMode.WALK
+    np.testing.assert_allclose(ex.command(2.1)[0], gait.q(0.5))  # the clock runs from 0.4
+    assert ex.paused_s == pytest.approx(2.0 - 1.25)
+
+
+def test_executor_holds_on_fault_and_walks_on_when_sensors_return(gait: TripodGait) -> None:
+    ex = GaitExecutor(gait, ExecutorConfig(blend_s=0.0))
+    q0, _ = ex.command(0.3)
+    ex.on_decision(Decision(Kind.FAULT, 0.3, reason="IMU stale"), 0.3)
+    np.testing.assert_allclose(ex.command(0.6)[0], q0)
+    assert ex.mode is ExecutorMode.HOLD
+    ex.on_decision(Decision(Kind.CONTINUE, 0.6), 0.6)
+    ex.command(0.6)
+    np.testing.assert_allclose(ex.command(0.7)[0], gait.q(0.4))  # from the paused phase 0.3
+    with pytest.raises(ConfigError, match=r"executor\.blend_s"):
+        ExecutorConfig(blend_s=-1.0)
+
+
+# --------------------------------------------------------------------------- PID baseline
+def test_pid_posing_levels_the_body_exactly(robot: Robot) -> None:
+    """Posing by the measured tilt puts the tips where they are in L: the level pose."""
+    pid = LevellingPid(robot.model, PidConfig(kp=1.0, ki=0.0))
+    r, p = math.radians(2.0), math.radians(-3.0)
+    pid.on_imu(0.0, r, p)
+    np.testing.assert_allclose(pid.correction, [r, p])
+    tips = robot.tips_nominal_in_body
+    expected = rotate_to_local(tips[None], np.array([r]), np.array([p]))[0]
+    np.testing.assert_allclose(pid.posed_tips(tips), expected, atol=1e-12)
+    q = pid.q(tips, robot.q_nominal, robot.q_nominal)
+    np.testing.assert_allclose(robot.model.tips_in_body(q[None])[0], expected, atol=1e-6)
+
+
+def test_pid_integrates_and_does_not_wind_up(robot: Robot) -> None:
+    cfg = PidConfig(kp=0.0, ki=10.0, limit=math.radians(5.0))
+    pid = LevellingPid(robot.model, cfg)
+    for k in range(300):  # 3 s of a constant 4 deg roll
+        pid.on_imu(k * 0.01, math.radians(4.0), 0.0)
+    assert pid.correction[0] == pytest.approx(cfg.limit)
+    for k in range(300, 310):  # the tilt reverses: the output leaves the limit at once
+        pid.on_imu(k * 0.01, math.radians(-4.0), 0.0)
+    assert pid.correction[0] < cfg.limit - math.radians(3.0)
+
+
+# --------------------------------------------------------------------------- closed loop
+def test_plate_is_under_the_slipping_foot(setup: Setup, lm_runs: dict[str, Episode]) -> None:
+    for ep in lm_runs.values():
+        assert ep.plate is not None and ep.plate.friction == setup.scenario.plate_friction
+        assert abs(ep.t_plate - ep.t_expected) < 0.1  # lands on it when the gait says
+        assert ep.on_plate[ep.tick_t >= ep.t_plate + 0.1][:5].all()
+
+
+def test_both_constraints_detect_the_slip_and_recover(lm_runs: dict[str, Episode]) -> None:
+    ep = lm_runs["both"]
+    events = [e["event"] for e in ep.events]
+    assert "detected" in events and "resumed" in events
+    first = next(e for e in ep.events if e["event"] == "detected")
+    assert ep.t_plate < first["t"] < ep.t_plate + 1.0  # the slip, not a false alarm
+    assert "lm" in first["legs"]
+    assert ep.recoveries and all(math.isfinite(b) for _, b, _ in ep.recoveries)
+    assert not ep.toppled
+    assert not lm_runs["none"].toppled
+
+
+def test_no_stabilisation_sways_more(setup: Setup, lm_runs: dict[str, Episode]) -> None:
+    w = setup.scenario.window_s
+    none = angle_stats(lm_runs["none"].truth, lm_runs["none"].t_plate, w)
+    both = angle_stats(lm_runs["both"].truth, lm_runs["both"].t_plate, w)
+    assert none.sigma_roll > both.sigma_roll
+    assert none.sigma_pitch > both.sigma_pitch
+    assert none.sigma_roll > 1.0  # the slip matters: about 1.4 deg, against 0.1 on the floor
+
+
+def test_no_false_detections_on_plain_floor(setup: Setup) -> None:
+    ep = run_episode(setup, Trial(None, "both", seed=1000), duration_s=15.0)
+    assert count_events(ep.events, "detected") == 0
+    assert count_events(ep.events, "resumed") == 0
+    assert not ep.toppled
+    walk = ep.truth[:, 0] > ep.t_walk
+    assert np.degrees(np.abs(ep.truth[walk, 1:])).max() < 1.5
+
+
+def test_protocol_lists_every_run() -> None:
+    p = Protocol(legs=("lf", "rr"), trials=2, conditions=("none", "both", "pid"))
+    runs = p.runs()
+    assert len(runs) == 2 * 2 * 3 + 1  # + one plain-floor walk for the stabiliser condition
+    assert {r.seed for r in runs if r.leg == "lf"} == {1000, 1001}
+    assert sum(r.record_frames for r in runs) == 2  # lf trial 0, none and both
+    with pytest.raises(ConfigError, match=r"experiment\.conditions"):
+        Protocol(legs=("lf",), conditions=("stabilise",))
+    with pytest.raises(ConfigError, match=r"scenario\.window_s"):
+        Scenario(window_s=0.0)
+
+
+def test_cli_experiment_writes_tables_csv_and_figures(tmp_path: Path, default_toml_path: Path,
+                                                      small_artefact: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MUJOCO_GL", "egl")  # the command sets it when there is no display
+    out = tmp_path / "exp"
+    result = CliRunner().invoke(app, [
+        "experiment", str(default_toml_path), "--artefact", str(small_artefact),
+        "--out", str(out), "--legs", "rr", "--conditions", "none,both", "--quick",
+        "--jobs", "2"])
+    assert result.exit_code == 0, result.output
+    assert "runs in" in result.output
+    with (out / "runs.csv").open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert {(r["leg"], r["condition"]) for r in rows} == {("rr", "none"), ("rr", "both")}
+    assert all(float(r["sigma_roll_deg"]) > 0 for r in rows)
+    text = (out / "tables.md").read_text(encoding="utf-8")
+    assert "**Table 1.**" in text and "**Table 4.**" in text and "**Table 5.**" in text
+    assert "5.51°" in text  # the paper's number beside ours (rear right, Table 1)
+    for name in ("fig8.png", "fig9.png", "fig_sigma.png", "plain.csv", "traces.npz"):
+        assert (out / name).stat().st_size > 0
+    # the tables and figures can be redrawn from the folder without simulating again
+    again = tmp_path / "again"
+    write_report(load_result(out), again)
+    assert (again / "tables.md").read_text(encoding="utf-8") == text
+    bad = CliRunner().invoke(app, ["experiment", str(default_toml_path), "--out",
+                                   str(out), "--legs", "xx", "--conditions", "none"])
+    assert bad.exit_code == 1 and "experiment.legs" in bad.output
