@@ -229,12 +229,15 @@ def ticks(n: int, artefact: Path, *, seed: int = 0, plan_budget: float = 0.02
     calls: list[float] = []
     kinds: Counter[str] = Counter()
     violations: list[dict[str, Any]] = []
+    slowest = (0.0, "")
     for case in range(n):
         stab = Stabiliser(cache, config)
         checker = ss.Checker(stab, budget)
         checker.run(ss.tick_sequence(RngDraw(seed, case), world))
         stab.close()
         calls += checker.call_times
+        if checker.slowest[0] > slowest[0]:
+            slowest = (checker.slowest[0], f"case {case}: {checker.slowest[1]}")
         kinds.update(checker.kinds)
         violations += [{"case": case, "violation": v} for v in checker.violations]
     arr = np.array(calls)
@@ -244,6 +247,7 @@ def ticks(n: int, artefact: Path, *, seed: int = 0, plan_budget: float = 0.02
             "call_ms": {"median": float(np.median(arr) * 1e3),
                         "p99": float(np.percentile(arr, 99) * 1e3),
                         "max": float(arr.max() * 1e3)},
+            "slowest_call": slowest[1],
             "n_violations": len(violations), "violations": violations[:50]}
 
 
@@ -254,6 +258,7 @@ def print_ticks(r: dict[str, Any]) -> None:
           f"(budget {r['budget_s'] * 1e3:.0f} ms = plan budget {r['plan_budget_s'] * 1e3:.0f} "
           f"ms + {TICK_OVERHEAD * 1e3:.0f} ms)")
     print("  decisions: " + ", ".join(f"{k} {v}" for k, v in r["decisions"].items()))
+    print(f"  slowest call: {r['slowest_call']}")
     print(f"  violations: {r['n_violations']}")
     for v in r["violations"][:20]:
         print(f"    case {v['case']}: {v['violation']}")
@@ -346,7 +351,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plan-budget", type=float, default=0.02,
                     help="planning budget of the --ticks Stabiliser [s]")
     ap.add_argument("--long-run", type=float, metavar="S", help="simulated seconds to walk")
-    ap.add_argument("--long-run-worker", type=float, help=argparse.SUPPRESS)
+    ap.add_argument("--long-run-worker", type=float, metavar="S",
+                    help="walk S simulated seconds in this process and print the JSON")
     ap.add_argument("--artefact", help="artefact for --ticks and --long-run (default: "
                     "artifacts/phantomx_tripod.h5, else a small one built first)")
     ap.add_argument("--seed", type=int, default=0)

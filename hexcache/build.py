@@ -67,28 +67,46 @@ def check_output_path(out: Path) -> None:
                          f"({exc.strerror or exc})") from exc
 
 
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises ``KeyboardInterrupt`` like Ctrl-C, so that a build
-    stopped by ``kill`` or a supervisor also stops its workers and removes its temporary
-    file (Python's default SIGTERM ends the process at once, leaving both behind).
+class Interrupt:
+    """Ctrl-C and SIGTERM during a build: ``KeyboardInterrupt`` at once, and again at the
+    next :meth:`check` should that one have been lost -- Python runs signal handlers
+    between any two bytecodes, also inside a finaliser or a weakref callback, where an
+    exception is only printed ("Exception ignored in ...") and the build would go on."""
 
-    Only in the main thread, and only while SIGTERM has its default action: a handler the
-    application installed itself is left alone.
-    """
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
-        yield
-        return
+    def __init__(self) -> None:
+        self.signum: int | None = None
 
-    def interrupt(signum: int, frame: object) -> None:
+    def __call__(self, signum: int, frame: object) -> None:
+        self.signum = signum
         raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
 
-    signal.signal(signal.SIGTERM, interrupt)
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if a stop signal has arrived."""
+        if self.signum is not None:
+            raise KeyboardInterrupt(f"signal {signal.Signals(self.signum).name}")
+
+
+@contextlib.contextmanager
+def interrupt_on_signals() -> Iterator[Interrupt]:
+    """Within the block, SIGTERM raises ``KeyboardInterrupt`` like Ctrl-C, so that a build
+    stopped by ``kill`` or a supervisor also stops its workers and removes its temporary
+    file (Python's default SIGTERM ends the process at once, leaving both behind), and
+    both are remembered (:class:`Interrupt`).
+
+    Only in the main thread, and only for signals with Python's default handling: handlers
+    the application installed itself are left alone.
+    """
+    interrupt = Interrupt()
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    mine = ([] if threading.current_thread() is not threading.main_thread() else
+            [s for s, default in defaults.items() if signal.getsignal(s) is default])
+    for signum in mine:
+        signal.signal(signum, interrupt)
     try:
-        yield
+        yield interrupt
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        for signum in mine:
+            signal.signal(signum, defaults[signum])
 
 
 def build_cache(
@@ -111,18 +129,19 @@ def build_cache(
         HexstabError: a bad config or cycle, a cycle outside M_stable, an unwritable output,
             a failed or killed worker. No partial output file is left behind, and a file
             already at ``out`` is replaced only by a complete new one.
-        KeyboardInterrupt: Ctrl-C or SIGTERM (see :func:`sigterm_as_interrupt`); the workers
-            are stopped and nothing is written.
+        KeyboardInterrupt: Ctrl-C or SIGTERM (see :func:`interrupt_on_signals`); the
+            workers are stopped and nothing is written.
     """
-    with sigterm_as_interrupt():
+    with interrupt_on_signals() as interrupt:
         return _build(config, out, cycle_path=cycle_path, seeds=seeds,
                       nodes_per_tree=nodes_per_tree, seed=seed, jobs=jobs, mode=mode,
-                      progress=progress)
+                      progress=progress, interrupt=interrupt)
 
 
 def _build(config: HexstabConfig, out: Path, *, cycle_path: Path | None, seeds: int | None,
            nodes_per_tree: int | None, seed: int | None, jobs: int | None, mode: str | None,
-           progress: Callable[[int, int, int, float], None] | None) -> BuildReport:
+           progress: Callable[[int, int, int, float], None] | None,
+           interrupt: Interrupt) -> BuildReport:
     t0 = time.perf_counter()
     out = Path(out)
     check_output_path(out)
@@ -148,6 +167,7 @@ def _build(config: HexstabConfig, out: Path, *, cycle_path: Path | None, seeds: 
     t_forest = time.perf_counter()
     forest = grow_forest(robot.cmap, cycle.q[idx], params, jobs=jobs, progress=progress)
     forest_seconds = time.perf_counter() - t_forest
+    interrupt.check()
     index = KDIndex.build(forest.points)
     build_info = {
         "mode": mode, "seeds": n_seeds, "nodes_per_tree": n_nodes, "seed": master,
@@ -161,6 +181,7 @@ def _build(config: HexstabConfig, out: Path, *, cycle_path: Path | None, seeds: 
         "motions_checked": int(forest.stats[:, 0].sum()),
         "states_checked": int(forest.stats[:, 1].sum()),
     }
+    interrupt.check()  # the last moment a stop leaves the earlier artefact in place
     path = write_artefact(out, config=config, robot=robot, cycle=cycle, seed_index=idx,
                           forest=forest, index=index, build_info=build_info,
                           creator=f"hexcache {__version__}")

@@ -220,6 +220,7 @@ def _worker_main(index: int, conn: Connection) -> None:
     ``("error", message)`` back."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what Ctrl-C means
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends a worker at once
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)  # blocked by the parent
     try:
         result: tuple[str, Any] = ("ok", _work(index))
     except Exception as exc:
@@ -227,6 +228,21 @@ def _worker_main(index: int, conn: Connection) -> None:
     with contextlib.suppress(OSError):  # the parent is gone: nobody to tell
         conn.send(result)
     conn.close()
+
+
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait (they are delivered on leaving): an interrupt raised inside
+    ``Process.start`` leaves multiprocessing's bookkeeping half-made (an error printed at
+    exit). The forked worker inherits the mask and unblocks them itself."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
 
 
 def _exit_reason(code: int | None) -> str:
@@ -255,14 +271,15 @@ def _run_workers(n: int, jobs: int) -> Iterator[tuple[int, Tree]]:
         while todo or running:
             while todo and len(running) < jobs:
                 index = todo.pop()
-                receive, send = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_worker_main, args=(index, send),
-                                   name=f"hexcache-tree-{index}", daemon=True)
-                running[receive] = (index, proc)
-                try:
-                    proc.start()
-                finally:
-                    send.close()  # the worker's end: EOF here once the worker is gone
+                with _signals_held():
+                    receive, send = ctx.Pipe(duplex=False)
+                    proc = ctx.Process(target=_worker_main, args=(index, send),
+                                       name=f"hexcache-tree-{index}", daemon=True)
+                    running[receive] = (index, proc)
+                    try:
+                        proc.start()
+                    finally:
+                        send.close()  # the worker's end: EOF here once the worker is gone
             for conn in wait(list(running)):
                 index, proc = running.pop(conn)
                 try:

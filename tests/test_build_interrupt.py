@@ -50,10 +50,34 @@ SLOW_WRITE = textwrap.dedent("""
 
 
 def _children(pid: int) -> list[int]:
+    """The forest workers of a build: forked children (same command line; an import may
+    run a program of its own, e.g. ``uname -p``, before the build starts)."""
     try:
-        return [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+        kids = [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+        mine = Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
         return []
+    workers = []
+    for kid in kids:
+        try:
+            if Path(f"/proc/{kid}/cmdline").read_bytes() == mine:
+                workers.append(kid)
+        except OSError:
+            continue
+    return workers
+
+
+def _workers(pid: int) -> list[int]:
+    """Wait until the build's forest workers run (children still forked after 50 ms: a
+    program started by an import is only briefly a fork of its parent)."""
+    def settled() -> list[int]:
+        first = _children(pid)
+        if not first:
+            return []
+        time.sleep(0.05)
+        return [kid for kid in _children(pid) if kid in first]
+
+    return _wait_for(settled)  # type: ignore[return-value]
 
 
 def _alive(pid: int) -> bool:
@@ -101,7 +125,7 @@ def test_interrupting_the_forest_leaves_the_earlier_artefact(how: str, earlier: 
     before = earlier.read_bytes()
     group = how.startswith("ctrl-c")
     proc = _build(earlier, LONG, start_new_session=group)
-    workers = _wait_for(lambda: _children(proc.pid))
+    workers = _workers(proc.pid)
     time.sleep(0.3)  # mid-tree
     if group:
         os.killpg(proc.pid, signal.SIGINT)  # workers too, as a terminal's Ctrl-C
@@ -116,7 +140,7 @@ def test_interrupting_the_forest_leaves_the_earlier_artefact(how: str, earlier: 
 def test_a_killed_worker_fails_the_build_in_one_line(earlier: Path) -> None:
     before = earlier.read_bytes()
     proc = _build(earlier, LONG)
-    workers = _wait_for(lambda: _children(proc.pid))
+    workers = _workers(proc.pid)
     time.sleep(0.3)
     os.kill(workers[0], signal.SIGKILL)  # type: ignore[index]
     code, out, err = _finish(proc)  # without the fix: waits for the lost tree forever
@@ -194,27 +218,38 @@ def test_an_unwritable_folder_fails_before_building(kind: str, tmp_path: Path) -
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_at_any_moment_leaves_old_or_complete_new(sig: signal.Signals,
                                                            earlier: Path) -> None:
-    """Signals spread over a whole build (start-up, forest, index, write, exit): the file
-    at the path is always either the earlier one or a complete new one."""
+    """Signals spread over a whole build from its first worker on (forest, index, write,
+    exit): the file at the path is always either the earlier one, with "interrupted" and
+    exit code 130, or a complete new one -- the build had finished: exit 0; or killed by the
+    signal while the interpreter exits (the handlers are gone); or, in the CLI's window
+    between the build returning and its last line, "interrupted" although it was written."""
     before = earlier.read_bytes()
     args = ["--seeds", "4", "--nodes-per-tree", "200", "--jobs", "2", "--quiet"]
+    proc = _build(earlier.with_name("timing.h5"), args)
+    _workers(proc.pid)
     t0 = time.monotonic()
-    assert _finish(_build(earlier.with_name("timing.h5"), args))[0] == 0
+    assert _finish(proc)[0] == 0
     earlier.with_name("timing.h5").unlink()
-    duration = time.monotonic() - t0
-    outcomes = {0: 0, 130: 0}
-    for k in range(12):
+    duration = time.monotonic() - t0  # from the first worker to the end
+    outcomes: dict[str, int] = {}
+    runs = 16
+    for k in range(runs):
         proc = _build(earlier, args)
-        time.sleep(duration * (k + 0.5) / 12)
+        _workers(proc.pid)
+        time.sleep(duration * 1.1 * k / runs)
         proc.send_signal(sig)
         code, _, err = _finish(proc)
-        assert code in outcomes, err
-        outcomes[code] += 1
         assert sorted(p.name for p in earlier.parent.iterdir()) == [earlier.name], err
-        if code == 130:
-            assert err == INTERRUPTED
-            assert earlier.read_bytes() == before
+        if earlier.read_bytes() == before:
+            assert (code, err) == (130, INTERRUPTED), err
+            outcome = "interrupted"
         else:  # finished before the signal: a complete, valid new artefact
+            assert code in (0, 130, -sig), (code, err)  # -sig: during the exit
+            assert "Traceback" not in err, err
             assert load(earlier).n_points == 800
             earlier.write_bytes(before)
-    assert outcomes[130] >= 6, outcomes
+            outcome = {0: "finished", 130: "written, reported interrupted"}.get(
+                code, "written, killed while exiting")
+        outcomes[outcome] = outcomes.get(outcome, 0) + 1
+    print(outcomes)
+    assert outcomes.get("interrupted", 0) >= runs // 2, outcomes
