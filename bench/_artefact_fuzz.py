@@ -28,6 +28,7 @@ import hashlib
 import json
 import math
 import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -425,12 +426,15 @@ def mutate(draw: Draw, g: Golden, out: Path) -> tuple[str, str, str]:
 
 
 def outcome(path: Path, check_points: str = "sample") -> tuple[str, str]:
-    """("loaded" | an error class name | "foreign:<class>", detail) of loading ``path``."""
+    """("loaded" | an error class name | "foreign:<class>", detail) of loading ``path``;
+    warnings count as errors (``foreign:RuntimeWarning``...), as in the test suite."""
     from hexrun.artefact.reader import load
     from hexrun.errors import HexstabError
 
     try:
-        load(path, check_points=check_points)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # a warning is a line on stderr: a failure too
+            load(path, check_points=check_points)
     except HexstabError as exc:
         if "\n" in str(exc):
             return "foreign:MultiLineMessage", str(exc)[:300]

@@ -23,6 +23,7 @@ returned, and records call times, decisions, the stable list's length and VmRSS.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections import Counter
@@ -245,6 +246,7 @@ class Checker:
     call_times: list[float] = field(default_factory=list)
     kinds: Counter[str] = field(default_factory=Counter)
     violations: list[str] = field(default_factory=list)
+    slowest: tuple[float, str] = (0.0, "")  # the largest call time [s] and what it was
 
     def __post_init__(self) -> None:
         cfg = self.stab.config
@@ -273,6 +275,9 @@ class Checker:
             return None
         dt = time.perf_counter() - t0
         self.call_times.append(dt)
+        if dt > self.slowest[0]:
+            self.slowest = (dt, f"{tick.what} -> {getattr(d, 'kind', d)} "
+                                f"{getattr(d, 'reason', '')}")
         if dt > self.budget:
             self.violations.append(f"{tick.what}: took {dt * 1e3:.1f} ms > "
                                    f"{self.budget * 1e3:.0f} ms")
@@ -339,8 +344,19 @@ class Checker:
         return d
 
     def run(self, ticks: list[Tick]) -> None:
-        for tick in ticks:
-            self.feed(tick)
+        """Feed every tick. Python's cyclic garbage collector is held off meanwhile: in a
+        process full of the harness's objects (Hypothesis keeps every example's data) a
+        full collection takes ~0.5 s and would be billed to whichever call it lands in. A
+        robot process is small (the long walk: collections of ~1 ms, GC on) and should
+        collect off the control path too (``gc.freeze()`` after loading, for example)."""
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            for tick in ticks:
+                self.feed(tick)
+        finally:
+            if enabled:
+                gc.enable()
 
 
 # --------------------------------------------------------------------------- long walk

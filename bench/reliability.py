@@ -31,6 +31,7 @@ import faulthandler
 import json
 import os
 import queue
+import signal
 import subprocess
 import sys
 import tempfile
@@ -61,6 +62,16 @@ TICK_OVERHEAD = 0.05
 
 
 # --------------------------------------------------------------------------- fuzz
+SELFTEST = "HEXSTAB_FUZZ_SELFTEST"
+"""Environment variable, e.g. ``"3:crash,7:hang"``: the worker crashes (SIGSEGV) or hangs
+on those cases instead of loading them -- to check that the watcher catches both."""
+
+
+def _selftest_action(case: int) -> str:
+    actions = dict(item.split(":") for item in os.environ.get(SELFTEST, "").split(",") if item)
+    return actions.get(str(case), "")
+
+
 def _fuzz_worker(first: int, stop: int, seed: int) -> None:
     """Run cases [first, stop) and report each as a JSON line (``start`` before loading)."""
     faulthandler.enable()  # a crash leaves its C-level stack in the stderr file
@@ -77,6 +88,11 @@ def _fuzz_worker(first: int, stop: int, seed: int) -> None:
                                   f"mutator-error:{type(exc).__name__}", "detail": str(exc),
                                   "description": "", "seconds": 0.0}), flush=True)
                 continue
+            action = _selftest_action(case)
+            if action == "crash":
+                os.kill(os.getpid(), signal.SIGSEGV)
+            elif action == "hang":
+                time.sleep(3600)
             t0 = time.perf_counter()
             kind, detail = fz.outcome(out, check_points)
             print(json.dumps({"case": case, "family": family, "outcome": kind,
@@ -102,7 +118,8 @@ def _supervise(cases: range, seed: int, timeout: float, records: list[dict[str, 
                     sink.put(line)
                 sink.put(None)
 
-            threading.Thread(target=pump, daemon=True).start()
+            reader = threading.Thread(target=pump, daemon=True)
+            reader.start()
             current: int | None = None
             while True:
                 try:
@@ -129,15 +146,18 @@ def _supervise(cases: range, seed: int, timeout: float, records: list[dict[str, 
                 case = record["case"] + 1
                 with lock:
                     records.append(record)
+            reader.join(timeout=5.0)  # at end of file: the worker has gone
+            proc.stdout.close()  # type: ignore[union-attr]
             if bad is not None:
-                replay = fz.mutate(fz.RngDraw(seed, bad["case"]), fz.Golden.read(),
-                                   Path(tempfile.mkdtemp()) / "replay.h5")
+                with tempfile.TemporaryDirectory() as tmp:  # what the case was, to report it
+                    replay = fz.mutate(fz.RngDraw(seed, bad["case"]), fz.Golden.read(),
+                                       Path(tmp) / "replay.h5")
                 bad.update(family=replay[0], description=replay[1])
                 with lock:
                     records.append(bad)
                 case = bad["case"] + 1
-            elif current is None and case < cases.stop and proc.returncode != 0:
-                case = cases.stop  # the worker failed before its first case: give up
+            elif case < cases.stop and proc.returncode != 0:
+                case = cases.stop  # the worker failed outside any case (start-up): give up
 
 
 def fuzz(n: int, *, seed: int = 0, jobs: int = 2, timeout: float = 30.0) -> dict[str, Any]:

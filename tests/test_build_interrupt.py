@@ -23,10 +23,13 @@ from pathlib import Path
 import pytest
 
 from hexrun.artefact.reader import load
+from hexrun.artefact.schema import SCHEMA_VERSION
+
+pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="reads /proc; RLIMIT_FSIZE")
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "phantomx_tripod.toml"
-GOLDEN = sorted((REPO / "tests" / "data").glob("golden_v*.h5"))[-1]
+GOLDEN = REPO / "tests" / "data" / f"golden_v{SCHEMA_VERSION}.h5"
 HEXCACHE = Path(sys.executable).with_name("hexcache")
 LONG = ["--seeds", "4", "--nodes-per-tree", "3000", "--jobs", "2", "--quiet"]  # ~20 s
 SHORT = ["--seeds", "4", "--nodes-per-tree", "25", "--jobs", "2", "--quiet"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,8 @@ BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 
 def _module(name: str) -> Any:
+    if name in sys.modules:
+        return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
     module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
     sys.modules[name] = module  # dataclasses resolve their module by name
@@ -77,6 +80,20 @@ def test_every_mutation_family_runs(golden: Any, out: Path) -> None:
         family, _, _ = fz.mutate(fz.RngDraw(7, case), golden, out)
         seen[family] = seen.get(family, 0) + 1
     assert set(seen) == set(fz.MUTATIONS)
+
+
+def test_the_watcher_records_crashes_and_hangs_and_goes_on(tmp_path: Path) -> None:
+    report = tmp_path / "fuzz.json"
+    env = {**os.environ, "HEXSTAB_FUZZ_SELFTEST": "3:crash,7:hang"}
+    run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), "--fuzz", "12",
+                          "--jobs", "1", "--timeout", "2", "--json", str(report)],
+                         capture_output=True, text=True, timeout=300, check=False, env=env)
+    result = json.loads(report.read_text())["fuzz"]
+    assert run.returncode == 1  # failures found
+    assert result["cases"] == 12
+    assert [(f["case"], f["outcome"]) for f in result["failures"]] == [(3, "crash"),
+                                                                       (7, "hang")]
+    assert "exit -11" in result["failures"][0]["detail"]
 
 
 @pytest.mark.slow

@@ -220,6 +220,8 @@ CASES: dict[str, tuple[Damage, type[ArtefactError], str]] = {
                          ArtefactValueError, f"/{schema.G_INDEX}/node_lo"),
     "point_outside_m_stable": (_edit(_move_point_out_of_m_stable), ModelMismatchError,
                                "/" + schema.D_POINTS),
+    "huge_but_finite_constraint": (_values(schema.D_CENTRES, _set((5, 1), 1e300)),
+                                   ModelMismatchError, "/" + schema.D_POINTS),
     "index_inconsistent_with_the_points": (_edit(_shrink_a_box), IndexCorruptError,
                                            f"/{schema.G_INDEX}/node_hi"),
     "external_link": (_edit(_external_link), UnsafeArtefactError, "/forest/extra"),

@@ -695,7 +695,8 @@ def _dataset_problem(oid: Any) -> str:
 
 def _why_unstable(cmap: ConstraintMap, q: np.ndarray) -> str:
     cons = cmap.constraints
-    v = cons.violation(cmap.predict(q), inner=True)
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd stored values: inf is fine
+        v = cons.violation(cmap.predict(q), inner=True)
     reasons = []
     if cons.mode != "orientation":
         reasons += [f"leg {cmap.model.leg_names[leg]} tip {v.tips[0, leg] * 1000:.3f} mm outside "
