@@ -8,9 +8,14 @@ however long the robot walks.
 
 Recovery (Algorithm 2) walks the sets newest first and, within a set, the members in
 order. Note: the paper's Algorithm 2 moves to the previous set when ``setIndex = k``,
-which would never reach the appended c_current (index k of a set of k + 1). We try every
-member, the appended c_current last: it is a configuration the robot actually held inside
-M_constr.
+which never reaches the appended c_current (index k of a set of k + 1): it only ever
+recovers to points of P, which lie in M_stable. We keep that order for the points of P of
+every set, and try the appended c_currents (newest first) only after all of them, as a last
+resort: a c_current is a configuration the robot actually held, but only inside M_constr,
+often close to its boundary (the last one before a detection is usually the slip already
+under way), which is what the paper's M_stable is there to avoid. Measured in the slip
+experiment (docs/experiments.md): trying each set's c_current right after its points made
+the robot return to the slipping configuration and re-detect, 3.3 attempts per recovery.
 """
 
 from __future__ import annotations
@@ -82,15 +87,17 @@ class StableList:
         return self._sets[slot, : self._sizes[slot]].copy()
 
     def candidates(self) -> Iterator[Candidate]:
-        """Algorithm 2's order: the newest set first, its members in order, then older sets.
+        """Algorithm 2's order: the points of P of the newest set first, in order, then
+        those of older sets; then the appended c_currents, newest first.
 
         A snapshot: populating the list while iterating does not change the walk.
         """
         snapshot = [self.newest(age) for age in range(self._count)]
         for age, members in enumerate(snapshot):
-            last = len(members) - 1
-            for j, q in enumerate(members):
-                yield Candidate(q, age, j, j != last)
+            for j in range(len(members) - 1):
+                yield Candidate(members[j], age, j, True)
+        for age, members in enumerate(snapshot):
+            yield Candidate(members[-1], age, len(members) - 1, False)
 
     def clear(self) -> None:
         """Forget every set."""

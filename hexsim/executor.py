@@ -11,13 +11,18 @@ Modes (``ExecutorMode``):
   paused. The path's states are commanded at their times from the moment the path starts
   (linear interpolation between states, sampled at the ticks). The path is a path of
   *measured* configurations (it starts at c_current, the encoders' reading), while the
-  servos are compliant: under load a servo sits ``delta = command - measured`` away from its
-  goal. With ``bumpless`` (the default) the executor commands ``path + delta``, delta taken
-  at the path's start and held, so the first command equals the last one (bumpless
-  transfer: commanding c_current itself would drop every loaded servo's torque at once) and
-  the servos end where the path ends if the load stays the same. Once the last state has been
-  commanded and held for ``settle_s`` the path is *done*: :meth:`GaitExecutor.command`
-  reports it once, and the runner calls ``Stabiliser.on_path_done``.
+  servos are compliant: under load a servo sits ``command - measured`` (0.05-0.1 rad on the
+  simulated AX-18A) away from its goal, enough to leave a planned stable configuration
+  outside M_constr again. The executor therefore closes the position loop the servos leave
+  open (*tracking*): it commands ``path + e`` where the offset ``e`` integrates
+  ``path - measured`` at ``track_gain_per_s`` and is clamped to ``track_limit_rad`` per
+  joint; ``e`` is kept from one path to the next of the same recovery (the load is the same)
+  and dropped on the blend back to the gait. Once the last state has been commanded for
+  ``settle_s`` and every measured joint is within ``settle_tol_rad`` of it (or
+  ``settle_max_s`` has passed) the path is *done*: :meth:`GaitExecutor.command` reports it
+  once, and the runner calls ``Stabiliser.on_path_done``. ``track_gain_per_s = 0`` gives
+  the open-loop executor (the path commanded as given, done after ``settle_s``); with
+  ``bumpless`` the offset of a recovery's first path starts at ``command - measured``.
 - ``hold``: ``hold`` and ``fault`` decisions keep the last command (a path being executed
   is abandoned on ``fault`` only).
 - ``blend``: a ``resume`` decision blends from the last command to ``gait.q(phase)`` over
@@ -56,22 +61,42 @@ class ExecutorConfig:
 
     Attributes:
         blend_s: duration of the minimum-jerk blend back to the gait on ``resume`` [s].
-        settle_s: how long the last state of a path is held before the path counts as
-            executed [s] (a Dynamixel reports "moving" until it has arrived; the servos
-            need a few ticks to get there).
-        bumpless: command ``path + (command - measured)`` at the path's start (see the
-            module docstring) instead of the path itself.
+        settle_s: how long the last state of a path is commanded at least before the path
+            counts as executed [s] (a Dynamixel reports "moving" until it has arrived).
+        track_gain_per_s: integral gain of the joint position loop closed around the
+            compliant servos during a path [1/s]; 0 turns tracking off.
+        track_limit_rad: largest tracking offset per joint [rad] (a leg pressing against
+            something never gets more than this extra command).
+        settle_tol_rad: a path is executed once every measured joint is this close to its
+            last state [rad] (the encoders quantise to 0.005 rad).
+        settle_max_s: longest wait for that after the last state [s]; then the path counts
+            as executed anyway and the stabiliser judges the state it reached.
+        bumpless: start the offset of a recovery's first path at ``command - measured``.
     """
 
     blend_s: float = 0.4
     settle_s: float = 0.1
+    track_gain_per_s: float = 3.0
+    track_limit_rad: float = 0.3
+    settle_tol_rad: float = 0.012
+    settle_max_s: float = 0.6
     bumpless: bool = False
 
     def __post_init__(self) -> None:
-        for key in ("blend_s", "settle_s"):
+        for key in ("blend_s", "settle_s", "settle_max_s"):
             v = getattr(self, key)
             if not (math.isfinite(v) and 0 <= v <= 5):
                 raise ConfigError(f"executor.{key}", v, "a value in [0, 5] [s]")
+        if not (math.isfinite(self.track_gain_per_s) and 0 <= self.track_gain_per_s <= 100):
+            raise ConfigError("executor.track_gain_per_s", self.track_gain_per_s,
+                              "a value in [0, 100] [1/s]")
+        for key in ("track_limit_rad", "settle_tol_rad"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and 0 < v <= 1):
+                raise ConfigError(f"executor.{key}", v, "a value in (0, 1] [rad]")
+        if self.settle_max_s < self.settle_s:
+            raise ConfigError("executor.settle_max_s", self.settle_max_s,
+                              f"a value >= settle_s ({self.settle_s}) [s]")
 
 
 def min_jerk(u: float) -> float:
@@ -112,7 +137,8 @@ class GaitExecutor:
         self._t_pause = math.nan
         self._t_last = float(t0)
         self._measured: np.ndarray | None = None  # latest encoder reading (nq,)
-        self._delta = np.zeros_like(self._last)  # servo deflection carried along a path
+        self._offset = np.zeros_like(self._last)  # tracking offset e (nq,) [rad]
+        self._t_track = math.nan  # time of the last tracking update [s]
 
     # ------------------------------------------------------------------ decisions
     @property
@@ -145,9 +171,12 @@ class GaitExecutor:
                 self._times = np.asarray(d.times, dtype=float)
                 self._t_path = float(t)
                 self._path_done = False
-                self._delta = (self._last - self._measured
-                               if self.config.bumpless and self._measured is not None
-                               else np.zeros_like(self._last))
+                if (self.config.bumpless and self._measured is not None
+                        and not self._offset.any()):
+                    self._offset = np.clip(self._last - self._measured,
+                                           -self.config.track_limit_rad,
+                                           self.config.track_limit_rad)
+                self._t_track = float(t)
                 self.mode = ExecutorMode.PATH
             return
         if d.kind is Kind.RESUME:
@@ -170,8 +199,12 @@ class GaitExecutor:
         elif self.mode is ExecutorMode.PATH:
             assert self._path is not None and self._times is not None
             s = t - self._t_path
-            self._last = _interpolate(self._path, self._times, s) + self._delta
-            if not self._path_done and s >= self._times[-1] + self.config.settle_s:
+            goal = _interpolate(self._path, self._times, s)
+            settled = self._track(goal, t)
+            self._last = goal + self._offset
+            after = s - self._times[-1]
+            if not self._path_done and after >= self.config.settle_s and (
+                    settled or after >= self.config.settle_max_s):
                 self._path_done = done = True
         elif self.mode is ExecutorMode.BLEND:
             assert self._blend_from is not None and self._blend_to is not None
@@ -185,7 +218,22 @@ class GaitExecutor:
                 self._resume_walk(t)
         return self._last.copy(), done
 
+    def _track(self, goal: np.ndarray, t: float) -> bool:
+        """Integrate the tracking offset towards ``goal`` (the path's state at ``t``); True
+        when the measured joints are within ``settle_tol_rad`` of it (always True without
+        tracking or without an encoder reading)."""
+        cfg = self.config
+        if cfg.track_gain_per_s <= 0 or self._measured is None:
+            return True
+        err = goal - self._measured
+        dt = max(0.0, t - self._t_track)
+        self._t_track = t
+        self._offset = np.clip(self._offset + (cfg.track_gain_per_s * dt) * err,
+                               -cfg.track_limit_rad, cfg.track_limit_rad)
+        return bool(np.max(np.abs(err)) <= cfg.settle_tol_rad)
+
     def _start_blend(self, phase: float, t: float) -> None:
+        self._offset = np.zeros_like(self._offset)
         self._blend_from = self._last.copy()
         self._blend_to = self.gait.q(phase, self._last)
         self._phase0 = phase

@@ -122,6 +122,57 @@ def test_executor_walks_executes_a_path_and_blends_back(gait: TripodGait) -> Non
     assert ex.paused_s == pytest.approx(2.0 - 1.25)
 
 
+def test_executor_tracks_a_compliant_servo_onto_the_path_end(gait: TripodGait) -> None:
+    # a servo that sags 0.08 rad under load and lags one tick: measured = previous cmd - sag
+    ex = GaitExecutor(gait, ExecutorConfig(settle_s=0.1, settle_max_s=2.0), t0=0.0)
+    start = gait.q(0.0)
+    goal = start + 0.05
+    sag = 0.08
+    ex.on_joints(start - sag)
+    ex.on_decision(_recover(np.stack([start, goal]), np.array([0.0, 0.1])), 0.0)
+    t, done_at, cmd = 0.0, None, start
+    for k in range(1, 140):
+        ex.on_joints(cmd - sag)
+        t = k / 35
+        cmd, done = ex.command(t)
+        if done:
+            done_at = t
+            break
+    assert done_at is not None and 0.2 < done_at < 2.0  # not before the servos got there
+    np.testing.assert_allclose(cmd - sag, goal, atol=ExecutorConfig().settle_tol_rad)
+    # the offset is dropped on the way back to the gait
+    ex.on_decision(Decision(Kind.RESUME, t, phase=0.0), t)
+    np.testing.assert_allclose(ex.command(t + 1.0)[0], gait.q(0.0))
+
+
+def test_executor_tracking_is_bounded_and_gives_up_after_settle_max(gait: TripodGait) -> None:
+    cfg = ExecutorConfig(settle_s=0.1, settle_max_s=0.3, track_limit_rad=0.1)
+    ex = GaitExecutor(gait, cfg, t0=0.0)
+    start = gait.q(0.0)
+    ex.on_decision(_recover(np.stack([start, start]), np.array([0.0, 0.05])), 0.0)
+    done_at = None
+    for k in range(1, 100):  # a jammed joint: the encoders never move
+        ex.on_joints(start - 0.5)
+        cmd, done = ex.command(k / 35)
+        assert np.max(np.abs(cmd - start)) <= 0.1 + 1e-12
+        if done:
+            done_at = k / 35
+            break
+    assert done_at == pytest.approx(0.35, abs=1 / 35)  # last state at 0.05 s + settle_max
+
+
+def test_executor_without_tracking_commands_the_path_as_given(gait: TripodGait) -> None:
+    ex = GaitExecutor(gait, ExecutorConfig(track_gain_per_s=0.0, settle_s=0.1), t0=0.0)
+    start = gait.q(0.0)
+    ex.on_joints(start - 0.08)
+    ex.on_decision(_recover(np.stack([start, start + 0.05]), np.array([0.0, 0.1])), 0.0)
+    q, done = ex.command(0.21)
+    np.testing.assert_allclose(q, start + 0.05)
+    assert done
+    with pytest.raises(ConfigError, match=r"executor\.settle_max_s"):
+        ExecutorConfig(settle_s=0.5, settle_max_s=0.2)
+
+
 def test_executor_holds_on_fault_and_walks_on_when_sensors_return(gait: TripodGait) -> None:
     ex = GaitExecutor(gait, ExecutorConfig(blend_s=0.0))
     q0, _ = ex.command(0.3)

@@ -219,7 +219,8 @@ def test_every_candidate_unreachable_holds_and_walks_the_candidates(
     assert {a["status"] for a in attempts} == {"goal_invalid"}
     assert all(a["message"] == "the goal violates the validity rule" for a in attempts)
     order = [(a["set_age"], a["member"]) for a in attempts]
-    assert order[:9] == [(age, m) for age in range(3) for m in range(3)]  # newest set first
+    # the points of P, newest set first, then each set's c_current
+    assert order[:9] == [(age, m) for age in range(3) for m in range(2)] + [(0, 2), (1, 2), (2, 2)]
     assert order[9:11] == [(-1, 0), (-1, 1)]  # then the cloud around c_current
     assert len(stab.log.of("list_exhausted")) == 1
     monkeypatch.undo()
@@ -280,7 +281,7 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
     decisions = _hold_on(stab, t, q, 6)
     assert {d.kind for d in decisions} == {Kind.HOLD}
     attempts = stab.log.of("attempt")
-    assert [(a["set_age"], a["member"]) for a in attempts] == [(0, m) for m in range(6)]
+    assert [(a["set_age"], a["member"]) for a in attempts] == [(0, m) for m in range(5)] + [(1, 0)]
     assert {a["status"] for a in attempts} == {"error"}
     assert all("bad_cast" in a["message"] for a in attempts), attempts[0]
     monkeypatch.undo()

@@ -122,7 +122,7 @@ def test_recovery_path_starts_at_c_current_ends_in_m_stable_and_resumes(
     stab.close()
 
 
-def test_candidates_are_tried_in_the_papers_order(cache: StableCache,
+def test_candidates_are_tried_cloud_points_first_then_the_currents(cache: StableCache,
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     cfg = RuntimeConfig(mode="both", k=3, list_length=4)
     stab = Stabiliser(cache, cfg)
@@ -140,13 +140,16 @@ def test_candidates_are_tried_in_the_papers_order(cache: StableCache,
     decisions = [stab.on_joints(t, slipped(cache))]
     for i in range(14):
         decisions.append(stab.on_imu(t + 0.002 * (i + 1), LEVEL))
-    expected = [q for members in sets for q in members]  # newest set first, members in order
+    # points of P: newest set first, members in order; then each set's c_current
+    expected = [q for members in sets for q in members[:-1]] + [m[-1] for m in sets]
     assert len(tried) == 15 and all(d.kind is Kind.HOLD for d in decisions)
     for got, want in zip(tried, expected, strict=False):
         assert np.array_equal(got, want)
     attempts = stab.log.of("attempt")
-    assert [(a["set_age"], a["member"]) for a in attempts[:8]] == [
-        (0, 0), (0, 1), (0, 2), (0, 3), (1, 0), (1, 1), (1, 2), (1, 3)]
+    want = [(age, j) for age, m in enumerate(sets) for j in range(len(m) - 1)]
+    want += [(age, len(m) - 1) for age, m in enumerate(sets)]
+    assert [(a["set_age"], a["member"]) for a in attempts] == want[: len(attempts)]
+    assert all(a["from_cloud"] for a in attempts[: len(want) - len(sets)])
     stab.close()
 
 

@@ -63,7 +63,7 @@ def test_fewer_neighbours_than_k_takes_them_all_and_none_gives_c_current_only(
     assert np.array_equal(sl.newest(), far[None])
 
 
-def test_candidates_walk_newest_set_first_members_in_order(
+def test_candidates_walk_cloud_points_newest_set_first_then_the_currents(
         cloud: tuple[KDIndex, np.ndarray]) -> None:
     index, points = cloud
     sl = StableList(index, points, radius=0.3, k=2, max_sets=3, rng=np.random.default_rng(0))
@@ -73,8 +73,10 @@ def test_candidates_walk_newest_set_first_members_in_order(
     assert len(sl) == 3  # bounded: the oldest set was dropped
     walk = list(sl.candidates())
     sets = [sl.newest(age) for age in range(3)]
-    expected = [(age, j) for age in range(3) for j in range(len(sets[age]))]
-    assert [(c.set_age, c.member) for c in walk] == expected
+    cloud_first = [(age, j) for age in range(3) for j in range(len(sets[age]) - 1)]
+    currents_last = [(age, len(sets[age]) - 1) for age in range(3)]
+    assert [(c.set_age, c.member) for c in walk] == cloud_first + currents_last
+    assert all(c.from_cloud for c in walk[: len(cloud_first)])
     for c in walk:
         assert np.array_equal(c.q, sets[c.set_age][c.member])
     lasts = [c for c in walk if not c.from_cloud]
