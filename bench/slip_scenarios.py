@@ -1,28 +1,42 @@
-"""How harsh is the simulated slip? The unstabilised robot under scenario variants, and one
-executor ablation.
+"""How harsh is the simulated slip, and what the executor and the candidate order change.
 
-Part 1 runs condition ``none`` (no controller at all) for every leg, trial 0, under each
-scenario variant below and reports the mean over legs of sigma roll/pitch in the metrics
-window (the same metric as the experiment) and of the peak |pitch|. This is how the
-experiment's scenario (``hexsim.scenario.Scenario`` defaults) was chosen: by the
-unstabilised slip only, never by how the stabiliser fares.
+Part 1 runs condition ``none`` (no controller at all) for every leg, trial 0, under the
+chosen scenario (``hexsim.scenario.Scenario`` defaults and the config's gait) and a few
+variants of it, and reports the mean over legs of sigma roll/pitch in the metrics window
+(the same metric as the experiment), of the peak |roll| and |pitch|, and how many runs
+exceed the orientation limits. The scenario was chosen by the unstabilised slip only,
+never by how the stabiliser fares (the wider search is ``bench/scenario_search.py``).
 
-Part 2 runs condition ``both`` on the chosen scenario with the executor's ``bumpless``
-option on and off (docs/experiments.md, "Executing a recovery path").
+Part 2 runs condition ``both`` on the chosen scenario (6 legs, trial 0) with parts of the
+recovery switched back to what they were before:
+
+- the executor commanding the path as given (default) or tracking it
+  (``ExecutorConfig(track_gain_per_s=...)``), and the "bumpless" start;
+- the candidate order of Algorithm 2: hexrun's (the points of P of every set first, the
+  appended c_currents last) or the earlier one (each set's c_current right after its
+  points), which this script restores by replacing ``StableList.candidates`` in its own
+  process (the forked runs inherit it). That replacement exists only here, to measure
+  the change; hexrun has no such option.
 
 Run: ``python bench/slip_scenarios.py`` (about 2 minutes on 2 cores); writes
-bench/results/slip_scenarios.json. Needs artifacts/phantomx_tripod.h5 for part 2.
+bench/results/slip_scenarios.json. Part 2 needs artifacts/phantomx_tripod.h5 (``hexcache
+build configs/phantomx_tripod.toml --out artifacts/phantomx_tripod.h5``).
 """
 
 from __future__ import annotations
 
-import json
 import sys
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine, write_json
+
+import hexrun.stable_list as stable_list
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.robot import build_robot
@@ -32,64 +46,93 @@ from hexsim.runner import Setup, measure_footholds
 from hexsim.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
 LEGS = ("lf", "rf", "lm", "rm", "lr", "rr")
-CHOSEN = Scenario()
-VARIANTS = [  # (name, scenario changes, gait changes, stance changes)
-    ("servos kp 11 (AX slope 32), plate mu 0.1", {"servo_kp": 11.0, "plate_friction": 0.1},
-     {}, {}),
-    ("servos kp 11, plate mu 0.05", {"servo_kp": 11.0}, {}, {}),
-    ("servos kp 5.56 (slope 64), plate mu 0.05 [chosen]", {}, {}, {}),
-    ("servos kp 5.56, plate mu 0.2", {"plate_friction": 0.2}, {}, {}),
-    ("servos kp 2.78 (slope 128), plate mu 0.05", {"servo_kp": 2.78}, {}, {}),
-    ("floor mu 0.6", {"floor_friction": 0.6}, {}, {}),
-    ("plate 25 x 25 cm", {"plate_size": (0.25, 0.25)}, {}, {}),
-    ("step 90 mm (0.16 m/s)", {}, {"step_length": 0.09}, {}),
-    ("wider stance: reach 310 mm, height 330 mm", {}, {}, {"foot_reach": 0.31,
-                                                         "body_height": 0.33}),
+ROLL_LIMIT_DEG, PITCH_LIMIT_DEG = 5.0, 6.0  # the config's Theta
+VARIANTS: list[tuple[str, dict[str, Any], dict[str, Any]]] = [  # (name, scenario, gait)
+    ("chosen: plate 16 x 30 cm, 70 mm outward, mu 0.05; 1.5 s, 60 mm lift; kp 5.56", {}, {}),
+    ("earlier: plate 16 x 16 cm centred; 1 s, 40 mm lift",
+     {"plate_size": (0.16, 0.16), "plate_outward": 0.0}, {"period": 1.0, "lift_height": 0.04}),
+    ("servos kp 11 (AX-18A default compliance slope 32)", {"servo_kp": 11.0}, {}),
+    ("servos kp 2.78 (slope 128)", {"servo_kp": 2.78}, {}),
+    ("plate mu 0.2", {"plate_friction": 0.2}, {}),
+    ("floor mu 0.6", {"floor_friction": 0.6}, {}),
+]
+ABLATIONS: list[tuple[str, dict[str, Any], bool]] = [  # (name, executor, earlier order)
+    ("hexrun order, path as given (default)", {}, False),
+    ("hexrun order, tracking 3/s", {"track_gain_per_s": 3.0}, False),
+    ("hexrun order, tracking 8/s", {"track_gain_per_s": 8.0}, False),
+    ("hexrun order, bumpless", {"bumpless": True}, False),
+    ("earlier order, path as given (the system before)", {}, True),
+    ("earlier order, tracking 3/s", {"track_gain_per_s": 3.0}, True),
 ]
 
 
-def unstabilised(name: str, scenario: dict, gait: dict, stance: dict) -> dict:
-    base = load_config(ROOT / "configs" / "phantomx_tripod.toml")
-    config = replace(base, gait=replace(base.gait, **gait), stance=replace(base.stance, **stance))
-    sc = replace(CHOSEN, **scenario)
+def _earlier_order(self: stable_list.StableList) -> Iterator[stable_list.Candidate]:
+    """Algorithm 2's walk as hexrun had it before: each set's members in order, its
+    c_current last, newest set first."""
+    snapshot = [self.newest(age) for age in range(len(self))]
+    for age, members in enumerate(snapshot):
+        last = len(members) - 1
+        for j, q in enumerate(members):
+            yield stable_list.Candidate(q, age, j, j != last)
+
+
+def _means(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    keys = ("sigma_roll_deg", "sigma_pitch_deg", "peak_roll_deg", "peak_pitch_deg",
+            "rms_tilt_deg")
+    out: dict[str, Any] = {k: float(np.mean([r[k] for r in rows])) for k in keys}
+    out["runs_over_limits"] = int(sum(r["peak_roll_deg"] > ROLL_LIMIT_DEG
+                                      or r["peak_pitch_deg"] > PITCH_LIMIT_DEG for r in rows))
+    out["topples"] = int(sum(bool(r["toppled"]) for r in rows))
+    out["runs"] = len(rows)
+    return out
+
+
+def unstabilised(name: str, scenario: dict[str, Any], gait: dict[str, Any]) -> dict[str, Any]:
+    base = load_config(CONFIG)
+    config = replace(base, gait=replace(base.gait, **gait))
+    sc = replace(Scenario(), **scenario)
     setup = Setup(config, build_robot(config), None, scenario=sc)
     setup = replace(setup, footholds=measure_footholds(setup))
-    result = run_protocol(setup, Protocol(legs=LEGS, trials=1, conditions=("none",),
-                                          plain_walk=False, scenario=sc))
-    rows = result.slip_rows
-    out = {k: float(np.mean([r[k] for r in rows]))
-           for k in ("sigma_roll_deg", "sigma_pitch_deg", "peak_roll_deg", "peak_pitch_deg")}
-    print(f"{name:52s} sigma r/p {out['sigma_roll_deg']:.2f}/{out['sigma_pitch_deg']:.2f} deg, "
-          f"peak r/p {out['peak_roll_deg']:.1f}/{out['peak_pitch_deg']:.1f} deg", flush=True)
-    return {"variant": name, "scenario": scenario, "gait": gait, "stance": stance, **out}
+    rows = run_protocol(setup, Protocol(legs=LEGS, trials=1, conditions=("none",),
+                                        plain_walk=False, scenario=sc)).slip_rows
+    out = _means(rows)
+    print(f"{name:78s} sigma r/p {out['sigma_roll_deg']:.2f}/{out['sigma_pitch_deg']:.2f}, "
+          f"peak r/p {out['peak_roll_deg']:.1f}/{out['peak_pitch_deg']:.1f} deg, over limits "
+          f"{out['runs_over_limits']}/{out['runs']}", flush=True)
+    return {"variant": name, "scenario": scenario, "gait": gait, **out}
 
 
-def ablation(bumpless: bool) -> dict:
-    config = load_config(ROOT / "configs" / "phantomx_tripod.toml")
+def ablation(name: str, executor: dict[str, Any], earlier_order: bool) -> dict[str, Any]:
+    config = load_config(CONFIG)
     setup = Setup(config, build_robot(config), load(ROOT / "artifacts" / "phantomx_tripod.h5"),
-                  executor=ExecutorConfig(bumpless=bumpless))
+                  executor=ExecutorConfig(**executor))
     setup = replace(setup, footholds=measure_footholds(setup))
-    result = run_protocol(setup, Protocol(legs=LEGS, trials=1, conditions=("both",),
-                                          plain_walk=False))
-    rows = result.slip_rows
-    out = {"bumpless": bumpless,
-           "sigma_roll_deg": float(np.mean([r["sigma_roll_deg"] for r in rows])),
-           "sigma_pitch_deg": float(np.mean([r["sigma_pitch_deg"] for r in rows])),
-           "attempts": float(np.mean([r["attempts"] for r in rows])),
-           "topples": int(sum(r["toppled"] for r in rows))}
-    print(f"both, bumpless {bumpless!s:5s}: sigma r/p {out['sigma_roll_deg']:.2f}/"
-          f"{out['sigma_pitch_deg']:.2f} deg, attempts {out['attempts']:.1f}, topples "
-          f"{out['topples']}/{len(rows)}", flush=True)
-    return out
+    hexrun_order = stable_list.StableList.candidates
+    if earlier_order:
+        stable_list.StableList.candidates = _earlier_order  # type: ignore[method-assign]
+    try:
+        rows = run_protocol(setup, Protocol(legs=LEGS, trials=1, conditions=("both",),
+                                            plain_walk=False)).slip_rows
+    finally:
+        stable_list.StableList.candidates = hexrun_order  # type: ignore[method-assign]
+    out = _means(rows)
+    out["attempts_per_recovery"] = float(np.nanmean([r["attempts_per_recovery"] for r in rows]))
+    out["t_rec_s"] = float(np.nanmean([r["t_rec_s"] for r in rows]))
+    print(f"{name:60s} sigma r/p {out['sigma_roll_deg']:.2f}/{out['sigma_pitch_deg']:.2f}, "
+          f"rms tilt {out['rms_tilt_deg']:.2f} deg, attempts {out['attempts_per_recovery']:.1f}"
+          f", t_rec {out['t_rec_s']:.2f} s, topples {out['topples']}/{out['runs']}", flush=True)
+    return {"variant": name, "executor": executor, "earlier_order": earlier_order, **out}
 
 
 def main() -> int:
     variants = [unstabilised(*v) for v in VARIANTS]
-    ablations = [ablation(False), ablation(True)]
-    path = ROOT / "bench" / "results" / "slip_scenarios.json"
-    path.write_text(json.dumps({"unstabilised": variants, "executor_ablation": ablations},
-                               indent=2) + "\n", encoding="utf-8")
+    ablations = [ablation(*a) for a in ABLATIONS]
+    path = write_json("slip_scenarios.json", {
+        "what": "part 1: condition none, 6 legs, trial 0; part 2: condition both on the chosen "
+                "scenario, 6 legs, trial 0; means over legs of the 2 s metrics window",
+        "machine": machine(), "unstabilised": variants, "recovery_ablation": ablations})
     print(f"-> {path}")
     return 0
 

@@ -14,8 +14,9 @@ every set, and try the appended c_currents (newest first) only after all of them
 resort: a c_current is a configuration the robot actually held, but only inside M_constr,
 often close to its boundary (the last one before a detection is usually the slip already
 under way), which is what the paper's M_stable is there to avoid. Measured in the slip
-experiment (docs/experiments.md): trying each set's c_current right after its points made
-the robot return to the slipping configuration and re-detect, 3.3 attempts per recovery.
+experiment (docs/experiments.md, section 3): trying each set's c_current right after its
+points made the robot return to the slipping configuration and re-detect, 2.7 attempts per
+recovery against 1.9.
 """
 
 from __future__ import annotations

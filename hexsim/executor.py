@@ -13,16 +13,19 @@ Modes (``ExecutorMode``):
   *measured* configurations (it starts at c_current, the encoders' reading), while the
   servos are compliant: under load a servo sits ``command - measured`` (0.05-0.1 rad on the
   simulated AX-18A) away from its goal, enough to leave a planned stable configuration
-  outside M_constr again. The executor therefore closes the position loop the servos leave
-  open (*tracking*): it commands ``path + e`` where the offset ``e`` integrates
-  ``path - measured`` at ``track_gain_per_s`` and is clamped to ``track_limit_rad`` per
-  joint; ``e`` is kept from one path to the next of the same recovery (the load is the same)
-  and dropped on the blend back to the gait. Once the last state has been commanded for
-  ``settle_s`` and every measured joint is within ``settle_tol_rad`` of it (or
-  ``settle_max_s`` has passed) the path is *done*: :meth:`GaitExecutor.command` reports it
-  once, and the runner calls ``Stabiliser.on_path_done``. ``track_gain_per_s = 0`` gives
-  the open-loop executor (the path commanded as given, done after ``settle_s``); with
-  ``bumpless`` the offset of a recovery's first path starts at ``command - measured``.
+  outside M_constr again; Algorithm 2 then plans again from where the robot is (the
+  paper's "executing p doesn't result in ... c in M_stable"). By default the executor
+  commands the path as given, the paper's ``execute(stablePath)``. With *tracking*
+  (``track_gain_per_s > 0``) it closes the position loop the servos leave open: it commands
+  ``path + e``, where the offset ``e`` integrates ``path - measured`` at
+  ``track_gain_per_s`` and is clamped to ``track_limit_rad`` per joint; ``e`` is kept from
+  one path to the next of the same recovery (the load is the same) and dropped on the
+  blend back to the gait. A path is *done* once its last state has been commanded for
+  ``settle_s`` and, with tracking, every measured joint is within ``settle_tol_rad`` of it
+  (or ``settle_max_s`` has passed): :meth:`GaitExecutor.command` reports it once, and the
+  runner calls ``Stabiliser.on_path_done``. With ``bumpless`` the offset of a recovery's
+  first path starts at ``command - measured``. The measured comparison is in
+  docs/experiments.md (section 3).
 - ``hold``: ``hold`` and ``fault`` decisions keep the last command (a path being executed
   is abandoned on ``fault`` only).
 - ``blend``: a ``resume`` decision blends from the last command to ``gait.q(phase)`` over
@@ -64,7 +67,8 @@ class ExecutorConfig:
         settle_s: how long the last state of a path is commanded at least before the path
             counts as executed [s] (a Dynamixel reports "moving" until it has arrived).
         track_gain_per_s: integral gain of the joint position loop closed around the
-            compliant servos during a path [1/s]; 0 turns tracking off.
+            compliant servos during a path [1/s]; 0 (default): no tracking, the path is
+            commanded as given.
         track_limit_rad: largest tracking offset per joint [rad] (a leg pressing against
             something never gets more than this extra command).
         settle_tol_rad: a path is executed once every measured joint is this close to its
@@ -76,7 +80,7 @@ class ExecutorConfig:
 
     blend_s: float = 0.4
     settle_s: float = 0.1
-    track_gain_per_s: float = 3.0
+    track_gain_per_s: float = 0.0
     track_limit_rad: float = 0.3
     settle_tol_rad: float = 0.012
     settle_max_s: float = 0.6

@@ -93,14 +93,18 @@ class Setup:
         return 0 if leg in self.config.gait.tripods[0] else 1
 
     def plate_for(self, trial: Trial) -> PlateConfig | None:
-        """The plate of ``trial`` centred on its leg's measured foothold plus the offset."""
+        """The plate of ``trial``: centred on its leg's measured foothold, moved
+        ``plate_outward`` away from the robot across the walking direction, plus the
+        trial's offset."""
         if trial.leg is None:
             return None
         if self.footholds is None:
             raise ValueError("Setup.footholds is needed for slip runs (measure_footholds)")
         i = self.robot.model.leg_names.index(trial.leg)
-        xy = self.footholds[i, self.scenario.touchdown] + np.asarray(trial.offset)
         s = self.scenario
+        footholds = self.footholds[:, s.touchdown]  # (L, 2)
+        side = math.copysign(1.0, footholds[i, 1] - footholds[:, 1].mean())  # +1: left
+        xy = footholds[i] + np.asarray(trial.offset) + (0.0, side * s.plate_outward)
         return PlateConfig(centre=(float(xy[0]), float(xy[1])), size=s.plate_size,
                            thickness=s.plate_thickness, friction=s.plate_friction)
 

@@ -31,7 +31,11 @@ class Scenario:
 
     Attributes:
         plate_friction: sliding friction of the plate [-].
-        plate_size: (x, y) edge lengths of the plate [m].
+        plate_size: (x, y) edge lengths of the plate [m] (x: the walking direction).
+        plate_outward: how far the plate's centre lies outward of the foothold, across the
+            walking direction and away from the robot [m] (a foot on a low-friction plate
+            slides outward until it runs off the plate's edge; with an outward shift the
+            plate's inner edge stays as close to the foothold as a centred smaller plate's).
         plate_thickness: height of the plate's top above the floor [m].
         touchdown: which landing of the slipping leg the plate is centred on (0: its first
             landing after the walk starts).
@@ -51,7 +55,8 @@ class Scenario:
     """
 
     plate_friction: float = 0.05
-    plate_size: tuple[float, float] = (0.16, 0.16)
+    plate_size: tuple[float, float] = (0.16, 0.30)
+    plate_outward: float = 0.07
     plate_thickness: float = 0.002
     touchdown: int = 1
     servo_kp: float = 5.56
@@ -72,6 +77,8 @@ class Scenario:
         checks = (
             ("plate_friction", 0 < self.plate_friction <= 2, "a value in (0, 2]"),
             ("plate_thickness", 0 < self.plate_thickness <= 0.02, "a value in (0, 0.02] [m]"),
+            ("plate_outward", abs(self.plate_outward) < self.plate_size[1] / 2,
+             f"a value with |value| < half the plate's y edge ({self.plate_size[1] / 2:g}) [m]"),
             ("servo_kp", self.servo_kp > 0, "a value > 0 [N m/rad]"),
             ("floor_friction", 0 < self.floor_friction <= 3, "a value in (0, 3]"),
             ("stand_s", self.stand_s >= 0.1, "a value >= 0.1 [s]"),

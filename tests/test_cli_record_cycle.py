@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 import hexcache
 from hexcache.cli import app
 from hexcache.cycle_file import read_cycle
-from hexrun.config import load_config
+from hexrun.config import HexstabConfig, load_config
 from hexrun.robot import Robot, build_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
@@ -40,17 +40,18 @@ def _config_with(tmp_path: Path, old: str, new: str) -> Path:
 
 
 def test_record_cycle_writes_a_readable_stable_file(
-    runner: CliRunner, robot: Robot, tmp_path: Path
+    runner: CliRunner, robot: Robot, default_config: HexstabConfig, tmp_path: Path
 ) -> None:
+    period = default_config.gait.period
     out = tmp_path / "out" / "cycle.csv"
     result = runner.invoke(app, ["record-cycle", str(CONFIG), "--out", str(out),
                                  "--samples", "64"])
     assert result.exit_code == 0, result.output
-    assert result.stdout.strip() == f"recorded 64 samples, period 1 s -> {out}"
+    assert result.stdout.strip() == f"recorded 64 samples, period {period:g} s -> {out}"
     assert result.stderr == ""
     cycle = read_cycle(out, robot.model.joint_names)
     assert cycle.n_samples == 64
-    assert cycle.period == 1.0
+    assert cycle.period == period
     np.testing.assert_array_equal(cycle.phase, np.arange(64) / 64)
     assert np.all(robot.cmap.in_stable(cycle.q))
 

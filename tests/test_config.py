@@ -43,7 +43,7 @@ def test_default_config_robot_and_gait(
     g = default_config.gait
     assert g.tripods == (("lf", "rm", "lr"), ("rf", "lm", "rr"))
     assert (g.period, g.step_length, g.lift_height, g.samples) == pytest.approx(
-        (1.0, 0.060, 0.040, 400))
+        (1.5, 0.060, 0.060, 400))
     assert default_config.source == str(default_toml_path.resolve())
     # to_dict is plain data holding the same SI values
     d = default_config.to_dict()

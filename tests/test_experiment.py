@@ -59,7 +59,8 @@ def lm_runs(setup: Setup) -> dict[str, Episode]:
 
 @pytest.fixture(scope="module")
 def gait(default_config: HexstabConfig, robot: Robot) -> TripodGait:
-    return TripodGait(robot, default_config.gait)
+    """The default gait with a 1 s period, so phases equal seconds in the timing tests."""
+    return TripodGait(robot, replace(default_config.gait, period=1.0))
 
 
 # --------------------------------------------------------------------------- metrics
@@ -124,7 +125,8 @@ def test_executor_walks_executes_a_path_and_blends_back(gait: TripodGait) -> Non
 
 def test_executor_tracks_a_compliant_servo_onto_the_path_end(gait: TripodGait) -> None:
     # a servo that sags 0.08 rad under load and lags one tick: measured = previous cmd - sag
-    ex = GaitExecutor(gait, ExecutorConfig(settle_s=0.1, settle_max_s=2.0), t0=0.0)
+    ex = GaitExecutor(gait, ExecutorConfig(track_gain_per_s=3.0, settle_s=0.1, settle_max_s=2.0),
+                      t0=0.0)
     start = gait.q(0.0)
     goal = start + 0.05
     sag = 0.08
@@ -146,7 +148,7 @@ def test_executor_tracks_a_compliant_servo_onto_the_path_end(gait: TripodGait) -
 
 
 def test_executor_tracking_is_bounded_and_gives_up_after_settle_max(gait: TripodGait) -> None:
-    cfg = ExecutorConfig(settle_s=0.1, settle_max_s=0.3, track_limit_rad=0.1)
+    cfg = ExecutorConfig(track_gain_per_s=3.0, settle_s=0.1, settle_max_s=0.3, track_limit_rad=0.1)
     ex = GaitExecutor(gait, cfg, t0=0.0)
     start = gait.q(0.0)
     ex.on_decision(_recover(np.stack([start, start]), np.array([0.0, 0.05])), 0.0)
@@ -217,6 +219,24 @@ def test_plate_is_under_the_slipping_foot(setup: Setup, lm_runs: dict[str, Episo
         assert ep.plate is not None and ep.plate.friction == setup.scenario.plate_friction
         assert abs(ep.t_plate - ep.t_expected) < 0.1  # lands on it when the gait says
         assert ep.on_plate[ep.tick_t >= ep.t_plate + 0.1][:5].all()
+
+
+def test_plate_lies_outward_of_the_foothold_on_either_side(setup: Setup) -> None:
+    sc = setup.scenario
+    names = setup.robot.model.leg_names
+    for leg in ("lf", "rm", "lr"):
+        i = names.index(leg)
+        foothold = setup.footholds[i, sc.touchdown]
+        plate = setup.plate_for(Trial(leg, "none", offset=(0.01, -0.01)))
+        side = 1.0 if foothold[1] > setup.footholds[:, sc.touchdown, 1].mean() else -1.0
+        assert plate.centre[0] == pytest.approx(foothold[0] + 0.01)
+        assert plate.centre[1] == pytest.approx(foothold[1] - 0.01 + side * sc.plate_outward)
+        # the foot lands on it, its inner edge no closer than for a centred 16 cm plate
+        inner = abs(plate.centre[1] - foothold[1]) - plate.size[1] / 2
+        assert inner <= -0.07 + 1e-9  # 80 mm, less the 10 mm trial offset
+    assert setup.plate_for(Trial(None, "none")) is None
+    with pytest.raises(ConfigError, match=r"scenario\.plate_outward"):
+        Scenario(plate_size=(0.16, 0.16), plate_outward=0.09)
 
 
 def test_both_constraints_detect_the_slip_and_recover(lm_runs: dict[str, Episode]) -> None:

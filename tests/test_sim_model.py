@@ -167,7 +167,7 @@ def test_walking_foot_slips_on_the_plate(default_config: HexstabConfig, robot: R
     slip = {}
     for plate in (None, plate_for_leg(gait, "lf", 0, friction=0.1)):
         s = build_sim(default_config, SimConfig(plate=plate), robot=robot)
-        log = _walk(s, gait, 2.0)
+        log = _walk(s, gait, 2.0 * gait.period)
         slip[plate is None] = float(np.linalg.norm(log["tips"][k1, leg, :2]
                                                    - log["tips"][k0, leg, :2]))
         on_plate = log["plate"][k0:k1, leg].mean()  # a sliding foot chatters on the plate
