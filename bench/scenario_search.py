@@ -1,15 +1,15 @@
 """Search for a harsher slip scenario: the *unstabilised* robot (condition ``none`` only)
 under new scenario / gait variants.
 
-Why: with the experiment's scenario (``hexsim.scenario.Scenario`` defaults, the config's
-gait) the unstabilised slip gives sigma roll/pitch of only ~1.1/1.5 deg (paper: 3.3-9 deg)
-and the body-orientation limits (roll +-5 deg, pitch +-6 deg) never trip. The variants of
-``bench/slip_scenarios.py`` (servo stiffness, plate friction and size, floor friction,
-90 mm steps, wider stance) did not change that. This script measures *new* variants that
-stay within a plausible modified PhantomX (2-2.5 kg, AX-18A servos, 405 mm tibiae, level
-floor, a small low-friction aluminium plate, friction 0.02-0.3): slower and faster gait
-periods, higher swing lifts, lower plate friction, a later touchdown on the plate, and
-combinations.
+Why: with the earlier scenario (plate 16 x 16 cm centred on the foothold, a 1 s gait with
+40 mm lift) the unstabilised slip gave sigma roll/pitch of only ~1.1/1.5 deg (paper: 3.3-9
+deg) and the body-orientation limits (roll +-5 deg, pitch +-6 deg) never tripped; the
+variants tried before (servo stiffness, plate friction and size, floor friction, 90 mm
+steps, wider stance; see docs/experiments.md) did not change that. This script measures
+*new* variants that stay within a plausible modified PhantomX (2-2.5 kg, AX-18A servos,
+405 mm tibiae, level floor, a small low-friction aluminium plate, friction 0.02-0.3): slower
+and faster gait periods, higher swing lifts, lower plate friction, a later touchdown on the
+plate, plates with room to slide outward, and combinations.
 
 Every variant is a change of the *earlier* scenario (the row "baseline"): plate 16 x 16 cm
 centred on the foothold, the gait of 1 s period and 40 mm lift. The experiment's scenario
@@ -38,12 +38,14 @@ higher-stepping gait sways more on plain floor too).
 
 Run (serially, one worker process, one core)::
 
-    /work/venv/bin/python bench/scenario_search.py            # all variants, trial 0
-    /work/venv/bin/python bench/scenario_search.py --only "period 2.0" --trials 3
-    /work/venv/bin/python bench/scenario_search.py --extra 2  # + trials 1-2 for the top 2
+    python bench/scenario_search.py            # all variants, trial 0
+    python bench/scenario_search.py --only "period 2.0" --trials 3
+    python bench/scenario_search.py --extra 2  # + trials 1-2 for the top 2
+
+The committed JSON is ``--extra 2`` followed by ``--only "[chosen]" --trials 3``.
 
 Each variant (6 runs + one plain-floor walk) takes 5-10 s of wall time (the whole search
-with ``--extra 3`` about 4.5 min on one core); results are merged into
+with ``--extra 2`` about 5 min on one core); results are merged into
 ``bench/results/scenario_search.json`` after every variant (an existing file's entries of
 other variants are kept), so an interrupted search loses at most one variant.
 """
@@ -142,7 +144,7 @@ VARIANTS: list[tuple[str, dict[str, Any], dict[str, Any], dict[str, Any]]] = [
      {"plate_size": (0.16, 0.30), "plate_outward": 0.07}, {"period": 2.0, "lift_height": 0.08}, {}),
     ("plate 16 x 30 cm shifted 70 mm outward + period 1.5 s + lift 60 mm [chosen]",
      {"plate_size": (0.16, 0.30), "plate_outward": 0.07}, {"period": 1.5, "lift_height": 0.06}, {}),
-    ("plate 16 x 30 cm shifted 70 mm outward (config's gait)",
+    ("plate 16 x 30 cm shifted 70 mm outward (earlier 1 s gait)",
      {"plate_size": (0.16, 0.30), "plate_outward": 0.07}, {}, {}),
     ("control: plate 16 x 30 cm + period 1.5 s + lift 80 mm, mu 0.9 (no slip)",
      {"plate_size": (0.16, 0.30), "plate_friction": CONTROL_MU},

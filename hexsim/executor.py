@@ -74,7 +74,8 @@ class ExecutorConfig:
         settle_tol_rad: a path is executed once every measured joint is this close to its
             last state [rad] (the encoders quantise to 0.005 rad).
         settle_max_s: longest wait for that after the last state [s]; then the path counts
-            as executed anyway and the stabiliser judges the state it reached.
+            as executed anyway and the stabiliser judges the state it reached (with
+            tracking only; it must then be >= ``settle_s``).
         bumpless: start the offset of a recovery's first path at ``command - measured``.
     """
 
@@ -98,7 +99,7 @@ class ExecutorConfig:
             v = getattr(self, key)
             if not (math.isfinite(v) and 0 < v <= 1):
                 raise ConfigError(f"executor.{key}", v, "a value in (0, 1] [rad]")
-        if self.settle_max_s < self.settle_s:
+        if self.track_gain_per_s > 0 and self.settle_max_s < self.settle_s:
             raise ConfigError("executor.settle_max_s", self.settle_max_s,
                               f"a value >= settle_s ({self.settle_s}) [s]")
 
@@ -227,11 +228,11 @@ class GaitExecutor:
         when the measured joints are within ``settle_tol_rad`` of it (always True without
         tracking or without an encoder reading)."""
         cfg = self.config
+        dt = max(0.0, t - self._t_track)
+        self._t_track = t  # also without a reading: the gap is never integrated at once
         if cfg.track_gain_per_s <= 0 or self._measured is None:
             return True
         err = goal - self._measured
-        dt = max(0.0, t - self._t_track)
-        self._t_track = t
         self._offset = np.clip(self._offset + (cfg.track_gain_per_s * dt) * err,
                                -cfg.track_limit_rad, cfg.track_limit_rad)
         return bool(np.max(np.abs(err)) <= cfg.settle_tol_rad)

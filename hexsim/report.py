@@ -152,7 +152,9 @@ def trec_table(rows: Sequence[dict[str, Any]], legs: Sequence[str],
     lines = ["**Table 5.** Mean recovery time t_rec (eq. 5, per recovery) with the mean "
              "number of stabilisation attempts per recovery in brackets, then the mean number "
              "of recoveries per run (a paused robot may step on the plate again) and `n/m` = "
-             "runs of m that detected a slip (a run without detection has no t_rec).", "",
+             "runs of m with a slip detected within the metrics window (a run without one "
+             "has no t_rec; the summary's \"runs with detection\" also counts detections "
+             "after the window).", "",
              f"| Slipping leg | {head} |", "| --- |" + " ---: | ---: |" * len(conds)]
     for leg in legs:
         cells = []

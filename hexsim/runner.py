@@ -41,6 +41,7 @@ import numpy as np
 
 from hexrun.artefact.cache import StableCache
 from hexrun.config import HexstabConfig
+from hexrun.errors import ConfigError
 from hexrun.robot import Robot
 from hexsim.controller import Controller
 from hexsim.executor import ExecutorConfig, ExecutorMode, GaitExecutor
@@ -82,6 +83,25 @@ class Setup:
     pid: PidConfig = field(default_factory=PidConfig)
     executor: ExecutorConfig = field(default_factory=ExecutorConfig)
     footholds: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        """Refuse a cache built for another gait: the stabiliser would compare the walk with
+        a cycle the robot does not walk (its list, and the phase it resumes at, would be
+        wrong). Checked: the period and the cycle's first configuration."""
+        if self.cache is None:
+            return
+        gait = self.gait
+        period = self.cache.cycle_period
+        if period is not None and not math.isclose(period, gait.period, rel_tol=1e-9):
+            raise ConfigError("gait.period_s", gait.period,
+                              f"the artefact's cycle period ({period:g} s): rebuild the "
+                              f"cache from this config ({self.cache.path})")
+        gap = float(np.max(np.abs(self.cache.cycle_q[0] - gait.q(0.0))))
+        if gap > 1e-6:
+            raise ConfigError("gait", self.config.source,
+                              f"the gait the artefact was built for (its cycle starts "
+                              f"{gap:.3g} rad away): rebuild the cache from this config "
+                              f"({self.cache.path})")
 
     @property
     def gait(self) -> TripodGait:

@@ -6,8 +6,9 @@ none, for plain-floor walks), a condition, a seed and a small offset of the plat
 
 The plate is placed on a *measured* foothold: :func:`measure_footholds` walks the robot on
 plain floor once (no stabilisation) and records where every foot lands; the plate of a trial
-is centred on its leg's ``Scenario.touchdown``-th foothold plus the trial's offset, so the
-foot lands fully on the plate whatever speed the simulated robot really walks at.
+lies on its leg's ``Scenario.touchdown``-th foothold, its centre ``Scenario.plate_outward``
+away from the robot across the walk, plus the trial's offset, so the foot lands on the
+plate whatever speed the simulated robot really walks at.
 """
 
 from __future__ import annotations
@@ -133,8 +134,9 @@ class Trial:
 
 
 TRIAL_OFFSETS = ((0.0, 0.0), (0.01, -0.01), (-0.01, 0.01), (0.01, 0.01), (-0.01, -0.01))
-"""Plate offsets of trials 0, 1, 2, ... (cycled) [m]: the foot lands up to 14 mm off-centre.
-Small enough that the foot's previous landing (about 107 mm behind) stays off a 16 cm plate."""
+"""Plate offsets of trials 0, 1, 2, ... (cycled) [m], added to the outward placement: the
+foot lands up to 10 mm further along or across. Small enough that the foot's previous
+landing (about 103 mm behind) stays off a plate 16 cm along the walk."""
 
 
 def trial_offset(trial: int) -> tuple[float, float]:

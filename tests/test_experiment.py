@@ -142,9 +142,13 @@ def test_executor_tracks_a_compliant_servo_onto_the_path_end(gait: TripodGait) -
             break
     assert done_at is not None and 0.2 < done_at < 2.0  # not before the servos got there
     np.testing.assert_allclose(cmd - sag, goal, atol=ExecutorConfig().settle_tol_rad)
-    # the offset is dropped on the way back to the gait
+    # the offset is dropped on the way back to the gait: after the blend, a new recovery
+    # whose start the servos hold exactly is commanded as given
     ex.on_decision(Decision(Kind.RESUME, t, phase=0.0), t)
     np.testing.assert_allclose(ex.command(t + 1.0)[0], gait.q(0.0))
+    ex.on_joints(start)
+    ex.on_decision(_recover(np.stack([start, goal]), np.array([0.0, 0.1]), plan_id=2), t + 1.0)
+    np.testing.assert_allclose(ex.command(t + 1.0)[0], start)
 
 
 def test_executor_tracking_is_bounded_and_gives_up_after_settle_max(gait: TripodGait) -> None:
@@ -172,7 +176,8 @@ def test_executor_without_tracking_commands_the_path_as_given(gait: TripodGait) 
     np.testing.assert_allclose(q, start + 0.05)
     assert done
     with pytest.raises(ConfigError, match=r"executor\.settle_max_s"):
-        ExecutorConfig(settle_s=0.5, settle_max_s=0.2)
+        ExecutorConfig(track_gain_per_s=3.0, settle_s=0.5, settle_max_s=0.2)
+    assert ExecutorConfig(settle_s=0.8).settle_s == 0.8  # no tracking: no settle_max_s
 
 
 def test_executor_holds_on_fault_and_walks_on_when_sensors_return(gait: TripodGait) -> None:
@@ -228,13 +233,23 @@ def test_plate_lies_outward_of_the_foothold_on_either_side(setup: Setup) -> None
         i = names.index(leg)
         foothold = setup.footholds[i, sc.touchdown]
         plate = setup.plate_for(Trial(leg, "none", offset=(0.01, -0.01)))
-        side = 1.0 if foothold[1] > setup.footholds[:, sc.touchdown, 1].mean() else -1.0
+        side = 1.0 if leg.startswith("l") else -1.0  # B's y is left
         assert plate.centre[0] == pytest.approx(foothold[0] + 0.01)
         assert plate.centre[1] == pytest.approx(foothold[1] - 0.01 + side * sc.plate_outward)
         # the foot lands on it, its inner edge no closer than for a centred 16 cm plate
         inner = abs(plate.centre[1] - foothold[1]) - plate.size[1] / 2
         assert inner <= -0.07 + 1e-9  # 80 mm, less the 10 mm trial offset
     assert setup.plate_for(Trial(None, "none")) is None
+
+
+def test_setup_refuses_a_cache_built_for_another_gait(setup: Setup) -> None:
+    config = setup.config
+    slower = replace(config, gait=replace(config.gait, period=2.0 * config.gait.period))
+    with pytest.raises(ConfigError, match=r"cycle period"):
+        Setup(slower, setup.robot, setup.cache)
+    shorter = replace(config, gait=replace(config.gait, step_length=0.04))
+    with pytest.raises(ConfigError, match=r"rebuild the cache"):
+        Setup(shorter, setup.robot, setup.cache)
     with pytest.raises(ConfigError, match=r"scenario\.plate_outward"):
         Scenario(plate_size=(0.16, 0.16), plate_outward=0.09)
 
