@@ -242,6 +242,24 @@ class _Table:
                               f"a known key (allowed here: {', '.join(sorted(self.used))})")
 
 
+def check_fields(prefix: str, obj: object,
+                 checks: tuple[tuple[str, bool, str], ...]) -> None:
+    """Validate numeric fields of a settings object, in order.
+
+    Args:
+        prefix: dotted prefix of the keys in errors, e.g. ``"sim"``.
+        obj: the object whose attributes are checked.
+        checks: (attribute, condition on its value, what is allowed) triples.
+
+    Raises:
+        ConfigError: for the first attribute that is not finite or whose condition is False.
+    """
+    for key, ok, allowed in checks:
+        value = getattr(obj, key)
+        if not (math.isfinite(value) and ok):
+            raise ConfigError(f"{prefix}.{key}", value, allowed)
+
+
 def _check_range(key: str, v: float, lo: float | None, hi: float | None, lo_open: bool) -> None:
     if lo is not None and (v < lo or (lo_open and v == lo)):
         raise ConfigError(key, v, f"a value {'>' if lo_open else '>='} {lo}")

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexrun.config import check_fields
 from hexrun.errors import ConfigError, SimulationError
 from hexrun.stabiliser import Decision, Kind
 from hexsim.gait import TripodGait
@@ -88,17 +89,14 @@ class ExecutorConfig:
     bumpless: bool = False
 
     def __post_init__(self) -> None:
-        for key in ("blend_s", "settle_s", "settle_max_s"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and 0 <= v <= 5):
-                raise ConfigError(f"executor.{key}", v, "a value in [0, 5] [s]")
-        if not (math.isfinite(self.track_gain_per_s) and 0 <= self.track_gain_per_s <= 100):
-            raise ConfigError("executor.track_gain_per_s", self.track_gain_per_s,
-                              "a value in [0, 100] [1/s]")
-        for key in ("track_limit_rad", "settle_tol_rad"):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and 0 < v <= 1):
-                raise ConfigError(f"executor.{key}", v, "a value in (0, 1] [rad]")
+        seconds = tuple((k, 0 <= getattr(self, k) <= 5, "a value in [0, 5] [s]")
+                        for k in ("blend_s", "settle_s", "settle_max_s"))
+        angles = tuple((k, 0 < getattr(self, k) <= 1, "a value in (0, 1] [rad]")
+                       for k in ("track_limit_rad", "settle_tol_rad"))
+        check_fields("executor", self, (
+            *seconds,
+            ("track_gain_per_s", 0 <= self.track_gain_per_s <= 100, "a value in [0, 100] [1/s]"),
+            *angles))
         if self.track_gain_per_s > 0 and self.settle_max_s < self.settle_s:
             raise ConfigError("executor.settle_max_s", self.settle_max_s,
                               f"a value >= settle_s ({self.settle_s}) [s]")

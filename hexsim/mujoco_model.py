@@ -30,7 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from hexrun.config import HexstabConfig
+from hexrun.config import HexstabConfig, check_fields
 from hexrun.errors import ConfigError, SimulationError
 from hexrun.robot import Robot, build_robot
 from hexsim.sim import BASE_JOINT as BASE_JOINT
@@ -103,10 +103,7 @@ class SimConfig:
             ("armature", self.armature >= 0, "a value >= 0 [kg m^2]"),
             ("settle_time", self.settle_time >= 0, "a value >= 0 [s]"),
         )
-        for key, ok, allowed in checks:
-            value = getattr(self, key)
-            if not (math.isfinite(value) and ok):
-                raise ConfigError(f"sim.{key}", value, allowed)
+        check_fields("sim", self, checks)
         if self.foot_condim not in (3, 4, 6):
             raise ConfigError("sim.foot_condim", self.foot_condim, "one of 3, 4, 6")
         if self.cone not in ("elliptic", "pyramidal"):

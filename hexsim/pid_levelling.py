@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexrun.config import check_fields
 from hexrun.constraints import rotation_local_body
 from hexrun.errors import ConfigError, KinematicsError
 from hexrun.model.kinematics import HexapodModel
@@ -60,11 +61,11 @@ class PidConfig:
     bias: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        for key, lo, hi in (("kp", 0.0, 10.0), ("ki", 0.0, 100.0), ("kd", 0.0, 1.0),
-                            ("limit", 1e-6, math.radians(30.0)), ("d_filter_s", 0.0, 1.0)):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and lo <= v <= hi):
-                raise ConfigError(f"pid.{key}", v, f"a value in [{lo:g}, {hi:g}]")
+        bounds = (("kp", 0.0, 10.0), ("ki", 0.0, 100.0), ("kd", 0.0, 1.0),
+                  ("limit", 1e-6, math.radians(30.0)), ("d_filter_s", 0.0, 1.0))
+        check_fields("pid", self, tuple(
+            (k, lo <= getattr(self, k) <= hi, f"a value in [{lo:g}, {hi:g}]")
+            for k, lo, hi in bounds))
         bias = tuple(float(v) for v in self.bias)
         if len(bias) != 2 or not all(math.isfinite(v) and abs(v) < 0.5 for v in bias):
             raise ConfigError("pid.bias", self.bias, "two angles of magnitude < 0.5 [rad]")

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexrun.config import check_fields
 from hexrun.errors import ConfigError
 
 CONDITIONS = ("none", "orientation", "tips", "both", "pid")
@@ -90,10 +91,7 @@ class Scenario:
             ("compute_scale", self.compute_scale >= 0, "a value >= 0"),
             ("plain_walk_s", self.plain_walk_s > 0, "a value > 0 [s]"),
         )
-        for key, ok, allowed in checks:
-            value = getattr(self, key)
-            if not (math.isfinite(value) and ok):
-                raise ConfigError(f"scenario.{key}", value, allowed)
+        check_fields("scenario", self, checks)
         if not (isinstance(self.touchdown, int) and self.touchdown >= 0):
             raise ConfigError("scenario.touchdown", self.touchdown, "an integer >= 0")
 

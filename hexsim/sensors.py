@@ -27,7 +27,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.errors import ConfigError, SimulationError
+from hexrun.config import check_fields
+from hexrun.errors import SimulationError
 from hexsim.sim import Sim, roll_pitch_from_quat
 
 
@@ -57,13 +58,12 @@ class SensorConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for key, lo_open in (("joint_rate", True), ("imu_rate", True), ("joint_resolution", False),
-                             ("joint_noise", False), ("imu_noise", False), ("gyro_noise", False),
-                             ("imu_latency", False)):
-            v = getattr(self, key)
-            if not (math.isfinite(v) and (v > 0 if lo_open else v >= 0)):
-                raise ConfigError(f"sensors.{key}", v, "a finite value " + ("> 0" if lo_open
-                                                                              else ">= 0"))
+        positive = ("joint_rate", "imu_rate")
+        non_negative = ("joint_resolution", "joint_noise", "imu_noise", "gyro_noise",
+                        "imu_latency")
+        check_fields("sensors", self, (
+            *((k, getattr(self, k) > 0, "a finite value > 0") for k in positive),
+            *((k, getattr(self, k) >= 0, "a finite value >= 0") for k in non_negative)))
 
 
 class JointSample(NamedTuple):

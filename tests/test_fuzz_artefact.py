@@ -9,7 +9,6 @@ a few hundred per run; the slow test runs 10,000 of them through
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -18,24 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from bench_modules import BENCH, bench_module
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-BENCH = Path(__file__).resolve().parents[1] / "bench"
-
-
-def _module(name: str) -> Any:
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-    sys.modules[name] = module  # dataclasses resolve their module by name
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return module
-
-
-_module("_draw")  # imported by the fuzzer
-fz = _module("_artefact_fuzz")
+bench_module("_draw")  # imported by the fuzzer
+fz = bench_module("_artefact_fuzz")
 
 
 class HypothesisDraw:

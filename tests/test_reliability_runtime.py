@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import subprocess
@@ -27,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bench_modules import BENCH, bench_module
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -36,25 +36,14 @@ from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
 from hexrun.stabiliser import Decision, Kind, Stabiliser
 
-BENCH = Path(__file__).resolve().parents[1] / "bench"
 PLAN_BUDGET = 0.02  # [s] per attempt in the random sequences
 BUDGET = PLAN_BUDGET + 0.05  # [s] per call: planning plus densifying, timing, logging
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 SEEN: dict[str, Any] = {"max_call_s": 0.0, "slowest": "", "calls": 0, "sequences": 0}
 
 
-def _module(name: str) -> Any:
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-    sys.modules[name] = module  # dataclasses resolve their module by name
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return module
-
-
-_module("_draw")
-ss = _module("_sensor_streams")
+bench_module("_draw")
+ss = bench_module("_sensor_streams")
 
 
 class HypothesisDraw:
