@@ -51,8 +51,7 @@ def main(config_path: str | Path = DEFAULT_CONFIG) -> dict:
         rows.append({"what": "measured M_constr (both), batch", "n": n,
                      "configs_per_s": n / (t["median_us"] * 1e-6), **t})
     for mode in ("tips", "orientation", "both"):
-        cm = type(cmap)(robot.model, cmap.constraints.with_mode(mode),
-                        robot.cmap.support.contact_tol)
+        cm = cmap.with_mode(mode)
         q0, r0, p0 = Q[0], float(roll[0]), float(pitch[0])
         t = per_call_us(lambda cm=cm, q0=q0, r0=r0, p0=p0: cm.contains_measured(q0, r0, p0),
                         calls=20_000, repeats=7)

@@ -176,6 +176,11 @@ class ConstraintMap:
             for inner, h in ((False, constraints.outer_half), (True, constraints.inner_half))
         }
 
+    def with_mode(self, mode: str) -> ConstraintMap:
+        """The same map (model, cuboids, Theta, contact tolerance, margin) in another mode."""
+        return ConstraintMap(self.model, self.constraints.with_mode(mode),
+                             self.support.contact_tol, self.min_margin)
+
     def predict(self, q: np.ndarray, *, with_margin: bool = False) -> TaskState:
         """f_C^T with the orientation predicted from the model (planning): q (n, nq)."""
         q = np.asarray(q, dtype=float).reshape(-1, self.model.nq)

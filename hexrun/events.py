@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-from collections import deque
+from collections import Counter, deque
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -29,10 +29,17 @@ class EventLog:
     Args:
         path: JSON-lines file to append to (None: memory only). Opened line-buffered.
         keep: events kept in memory (the newest).
+
+    Attributes:
+        events: the newest ``keep`` events.
+        counts: how many events of each kind were ever emitted (not bounded by ``keep``).
+        last: the newest event of each kind.
     """
 
     def __init__(self, path: str | Path | None = None, keep: int = 10_000) -> None:
         self.events: deque[dict[str, Any]] = deque(maxlen=keep)
+        self.counts: Counter[str] = Counter()
+        self.last: dict[str, dict[str, Any]] = {}
         self._file: TextIO | None = (  # a long-lived log: closed by close()
             Path(path).open("a", encoding="utf-8", buffering=1)  # noqa: SIM115
             if path is not None else None)
@@ -42,6 +49,8 @@ class EventLog:
         record = {"t": _plain(float(t)), "event": event,
                   **{k: _plain(v) for k, v in fields.items()}}
         self.events.append(record)
+        self.counts[event] += 1
+        self.last[event] = record
         if self._file is not None:
             with contextlib.suppress(OSError, ValueError):
                 self._file.write(json.dumps(record, separators=(",", ":")) + "\n")

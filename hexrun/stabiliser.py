@@ -31,7 +31,6 @@ import numpy as np
 
 from hexrun.artefact.cache import StableCache
 from hexrun.config import RuntimeConfig
-from hexrun.constraints import ConstraintMap
 from hexrun.events import EventLog
 from hexrun.recovery.ompl_planner import RecoveryPlanner
 from hexrun.recovery.problem import build_recovery_problem
@@ -96,9 +95,7 @@ class Stabiliser:
         self.cache = cache
         self.config = cfg = config or RuntimeConfig()
         self.log = log or EventLog()
-        base = cache.cmap
-        self.cmap = ConstraintMap(cache.model, cache.constraints.with_mode(cfg.mode),
-                                  base.support.contact_tol, base.min_margin)
+        self.cmap = cache.cmap.with_mode(cfg.mode)
         self._rng = np.random.default_rng(cfg.seed)
         self.stable_list = StableList(cache.index, cache.points, cfg.radius, cfg.k,
                                       cfg.list_length, self._rng)

@@ -80,7 +80,6 @@ class Controller:
         self._open: float | None = None  # t_detect of the recovery going on
         self._n_detected = 0
         self._runner_events: list[dict[str, Any]] = []
-        self._q: np.ndarray | None = None
         self._rp: tuple[float, float] | None = None
         self.monitor_t = math.nan
         self.monitor_peak = 0.0
@@ -102,7 +101,6 @@ class Controller:
 
     def on_sample(self, s: JointSample | ImuSample) -> None:
         if isinstance(s, JointSample):
-            self._q = s.q
             if self.executor is not None:
                 self.executor.on_joints(s.q)
             if self._walking and self._rp is not None:
@@ -151,11 +149,11 @@ class Controller:
         """Open a recovery at a new "detected" event (one the executor has acted upon)."""
         if self.stab is None:
             return
-        detected = self.stab.log.of("detected")
-        if len(detected) > self._n_detected:
-            self._n_detected = len(detected)
+        log = self.stab.log
+        if log.counts["detected"] > self._n_detected:  # counts, unlike log.events, never wrap
+            self._n_detected = log.counts["detected"]
             if self._open is None:
-                self._open = float(detected[-1]["t"])
+                self._open = float(log.last["detected"]["t"])
 
     def _attempts_since(self, t_detect: float) -> int:
         assert self.stab is not None

@@ -217,9 +217,6 @@ def make_setup(config_path: str | Path, artefact_path: str | Path | None,
     config = load_config(config_path)
     robot = build_robot(config)
     cache = load(artefact_path) if artefact_path is not None else None
-    if cache is not None and tuple(cache.joint_names) != tuple(robot.model.joint_names):
-        raise ConfigError("experiment.artefact", str(artefact_path),
-                          "an artefact built for this config's robot")
     setup = Setup(config, robot, cache, scenario=scenario)
     return replace(setup, footholds=measure_footholds(setup))
 

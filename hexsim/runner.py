@@ -85,11 +85,15 @@ class Setup:
     footholds: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        """Refuse a cache built for another gait: the stabiliser would compare the walk with
-        a cycle the robot does not walk (its list, and the phase it resumes at, would be
-        wrong). Checked: the period and the cycle's first configuration."""
+        """Refuse a cache built for another robot (its joint names) or another gait: the
+        stabiliser would compare the walk with a cycle the robot does not walk (its list,
+        and the phase it resumes at, would be wrong). Checked for the gait: the period and
+        the cycle's first configuration."""
         if self.cache is None:
             return
+        if tuple(self.cache.joint_names) != tuple(self.robot.model.joint_names):
+            raise ConfigError("experiment.artefact", str(self.cache.path),
+                              "an artefact built for this config's robot")
         gait = self.gait
         period = self.cache.cycle_period
         if period is not None and not math.isclose(period, gait.period, rel_tol=1e-9):
@@ -199,11 +203,12 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
     plate = setup.plate_for(trial)
     sim_config = SimConfig(plate=plate, kp=sc.servo_kp, foot_friction=sc.floor_friction)
     sim = build_sim(setup.config, sim_config, robot=setup.robot)
-    sim.reset(gait.q(0.0))
+    q_stand = gait.q(0.0)
+    sim.reset(q_stand)
     streams = SensorStreams(sim, SensorConfig(seed=trial.seed), record_truth=True)
     loop = Controller(setup.robot, setup.cache, setup.config.runtime, trial.condition,
                       trial.seed, pid=setup.pid, compute_scale=sc.compute_scale,
-                      q_stand=gait.q(0.0))
+                      q_stand=q_stand)
     leg = None if trial.leg is None else setup.robot.model.leg_names.index(trial.leg)
     t_walk = sc.stand_s
     t_expected = math.nan if trial.leg is None else t_walk + landing_times(
@@ -218,7 +223,7 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
     tips: list[np.ndarray] = []
     plate_contact: list[bool] = []
     frames: list[np.ndarray] = []
-    q_stand = gait.q(0.0)
+    lim = math.radians(sc.topple_deg)
     k = 0
     while True:
         samples = streams.advance_to((k + 1) / SERVO_HZ)
@@ -239,12 +244,11 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
         loop.last_cmd = cmd
         streams.command(cmd)
         ticks.append((t, MODE_CODES[executor.mode], executor.phase))
-        contacts = sim.foot_contacts()
         if leg is None:
             tips.append(sim.tips_in_world()[:, :2])
         else:
             tips.append(sim.tips_in_world()[leg, :2])
-            plate_contact.append(bool(contacts.plate[leg]))
+            plate_contact.append(bool(sim.foot_contacts().plate[leg]))
             if plate_contact[-1] and math.isnan(ep.t_plate):
                 ep.t_plate = t
                 t_end = t + sc.window_s + sc.tail_s
@@ -252,7 +256,6 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None) 
         if trial.record_frames and k % 2 == 0:  # ~17 Hz
             frames.append(np.concatenate([[t], sim.data.qpos]))
         roll, pitch = sim.roll_pitch()
-        lim = math.radians(sc.topple_deg)
         if sim.body_touches_floor() or abs(roll) > lim or abs(pitch) > lim:
             ep.toppled, ep.t_topple = True, t
             break

@@ -12,6 +12,7 @@ import pytest
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
+from hexrun.events import EventLog
 from hexrun.recovery.ompl_planner import PlanResult
 from hexrun.stabiliser import Kind, Stabiliser
 
@@ -217,3 +218,15 @@ def test_an_internal_error_becomes_a_fault_not_an_exception(
     d = stab.on_joints(0.51, cache.cycle_q[0])
     assert d.kind is Kind.FAULT and "kaboom" in d.reason
     stab.close()
+
+
+def test_event_log_counts_every_event_beyond_its_memory(tmp_path: Path) -> None:
+    log = EventLog(tmp_path / "events.jsonl", keep=3)
+    for i in range(5):
+        log.emit(0.1 * i, "detected", legs=["lf"])
+    log.emit(0.6, "attempt")
+    assert len(log.events) == 3 and len(log.of("detected")) == 2  # the memory wraps
+    assert log.counts["detected"] == 5 and log.counts["attempt"] == 1  # the counts do not
+    assert log.last["detected"]["t"] == pytest.approx(0.4)
+    log.close()
+    assert len((tmp_path / "events.jsonl").read_text(encoding="utf-8").splitlines()) == 6

@@ -156,8 +156,9 @@ def _state_checker(query: _Query, nq: int, *, ends_known: bool, deferred: bool
                    ) -> Callable[[object], bool]:
     """OMPL's state validity checker.
 
-    With ``ends_known`` the start and the goal (checked before solving) pass at once. Other
-    states get the full rule or, when ``deferred``, only the joint limits and finiteness: the
+    When ``deferred`` every state gets only the joint limits and finiteness (the start and
+    the goal, checked in full before solving, pass them); otherwise, with ``ends_known``, the
+    start and the goal pass at once and other states get the full rule. Deferred, the
     full rule is then decided by the motion validator, which checks both ends of every edge
     (every state RRT-Connect adds to a tree, and every shortcut of reduceVertices, arrives
     through an edge).
@@ -166,12 +167,12 @@ def _state_checker(query: _Query, nq: int, *, ends_known: bool, deferred: bool
     def is_valid(state: object) -> bool:
         q = np.array(state[0:nq])  # type: ignore[index]
         problem = query.problem
+        if deferred and problem is not None:  # the start and goal are within the limits
+            return bool(query.error is None and np.all(problem.lower <= q)
+                        and np.all(q <= problem.upper))
         if ends_known and problem is not None and (np.array_equal(q, problem.start)
                                                    or np.array_equal(q, problem.goal)):
             return query.error is None
-        if deferred and problem is not None:
-            return bool(query.error is None and np.all(problem.lower <= q)
-                        and np.all(q <= problem.upper))
         return query.check(q[None])
 
     return is_valid
