@@ -24,7 +24,6 @@ Planners compared on the same slips in the same run:
 
 from __future__ import annotations
 
-import contextlib
 import os
 import statistics
 import subprocess
@@ -51,12 +50,14 @@ DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tri
 
 
 # --------------------------------------------------------------------------- baseline
-class BaselinePlanner:
+class BaselinePlanner(op.RecoveryPlanner):
     """Plain OMPL RRT-Connect with a per-state Python checker (the comparison baseline).
 
     OMPL's default motion validator (DiscreteMotionValidator) at the default state validity
     checking resolution (1 % of the space's maximum extent), the same validity rule called on
-    one state at a time, no straight-line answer, no simplification.
+    one state at a time, no straight-line answer, no simplification. Its own set-up and
+    solve; ``plan``'s input checks, the release after each query and the lifetime (``close``,
+    context manager) are those of hexrun's ``RecoveryPlanner``.
 
     Args:
         cmap: the constraint map. seed: process-wide OMPL seed. range_: RRT-Connect step [rad]
@@ -66,9 +67,10 @@ class BaselinePlanner:
 
     def __init__(self, cmap: Any, *, seed: int = 0, range_: float | None = op.DEFAULT_RANGE,
                  resolution_rad: float | None = None) -> None:
-        op.seed_ompl(seed)
+        self.ompl_seed = op.seed_ompl(seed)
         model = cmap.model
         self.nq = model.nq
+        self.straight_line_first = False
         self._query = op._Query(cmap)
         self._space = op._space(model.lower, model.upper)
         self._si = ob.SpaceInformation(self._space)
@@ -91,58 +93,28 @@ class BaselinePlanner:
         self._closed = False
         op._open_planners.add(self)
 
-    def plan(self, problem: Any, budget_s: float) -> Any:
-        """Plain RRT-Connect solve within ``budget_s`` [s] (never raises an Exception)."""
-        t0 = time.perf_counter()
+    def _plan(self, problem: Any, budget: float, t0: float) -> Any:
+        """Plain RRT-Connect solve within ``budget`` [s]."""
         query = self._query
-        try:
-            bad = ("planner closed" if self._closed
-                   else op._check_inputs(problem, self.nq, budget_s))
-            if bad:
-                return op.PlanResult("error", None, time.perf_counter() - t0, 0, bad)
-            query.reset(problem, t0 + float(budget_s))
-            nq = self.nq
-            self._start[0:nq] = problem.start.tolist()
-            self._goal[0:nq] = problem.goal.tolist()
-            self._pdef.setStartAndGoalStates(self._start, self._goal)
-            ptc = ob.plannerOrTerminationCondition(
-                ob.timedPlannerTerminationCondition(float(budget_s)),
-                ob.PlannerTerminationCondition(lambda: query.error is not None))
-            status = op._status_of(self._planner.solve(ptc))
-            del ptc
-            if query.error is not None:
-                status = "error"
-            path = None
-            if status == "solved" and self._pdef.hasExactSolution():
-                path = op._path_array(self._pdef.getSolutionPath(), nq)
-            elif status == "solved":
-                status = "timeout"
-            return op.PlanResult(status, path, time.perf_counter() - t0, query.states,
-                                 "plain RRT-Connect" if status == "solved" else status)
-        except Exception as exc:
-            return op.PlanResult("error", None, time.perf_counter() - t0, query.states,
-                                 f"{type(exc).__name__}: {exc}")
-        finally:
-            query.problem = None
-            if not self._closed:
-                self._pdef.clearSolutionPaths()
-                self._planner.clear()
-
-    def close(self) -> None:
-        """Detach the checker and drop every OMPL object (idempotent)."""
-        if getattr(self, "_closed", True):
-            return
-        self._closed = True
-        try:
-            self._si.setStateValidityChecker(ob.AllValidStateValidityChecker(self._si))
-        finally:
-            self._query.cmap = None
-            for name in ("_start", "_goal", "_pdef", "_planner", "_si", "_space"):
-                self.__dict__.pop(name, None)
-
-    def __del__(self) -> None:
-        with contextlib.suppress(Exception):  # interpreter shutdown
-            self.close()
+        query.reset(problem, t0 + budget)
+        nq = self.nq
+        self._start[0:nq] = problem.start.tolist()
+        self._goal[0:nq] = problem.goal.tolist()
+        self._pdef.setStartAndGoalStates(self._start, self._goal)
+        ptc = ob.plannerOrTerminationCondition(
+            ob.timedPlannerTerminationCondition(budget),
+            ob.PlannerTerminationCondition(lambda: query.error is not None))
+        status = op._status_of(self._planner.solve(ptc))
+        del ptc
+        if query.error is not None:
+            status = "error"
+        path = None
+        if status == "solved" and self._pdef.hasExactSolution():
+            path = op._path_array(self._pdef.getSolutionPath(), nq)
+        elif status == "solved":
+            status = "timeout"
+        return op.PlanResult(status, path, time.perf_counter() - t0, query.states,
+                             "plain RRT-Connect" if status == "solved" else status)
 
 
 # --------------------------------------------------------------------------- workload
