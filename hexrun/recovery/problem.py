@@ -43,7 +43,6 @@ Nothing here imports OMPL: tests can check a problem without running a planner.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -155,20 +154,24 @@ def build_recovery_problem(
     if q.shape != (model.nq,) or goal.shape != (model.nq,):
         raise RecoveryError(f"q_current {q.shape} and c_stable {goal.shape} must both have "
                             f"shape ({model.nq},)")
-    pred = anchored_state(cmap, q[None], np.zeros(2))  # the model's prediction
-    offset = np.array([float(roll_measured) - float(pred.roll[0]),
-                       float(pitch_measured) - float(pred.pitch[0])])
-    draft = RecoveryProblem(
+    mode = cmap.constraints.mode if mode is None else mode
+    angle_scale = angle_scale_of(cmap)
+    tips_in_body, sup = _predict_body(cmap, q[None])  # the model's prediction, once
+    offset = np.array([float(roll_measured) - float(sup.roll[0]),
+                       float(pitch_measured) - float(sup.pitch[0])])
+    with np.errstate(invalid="ignore"):  # V(start), as violation_scalar computes it
+        v0 = float(_scalar(cmap, _anchor(tips_in_body, sup, offset), mode, angle_scale,
+                           inner=False)[0])
+    if not np.all(np.isfinite(q)):
+        v0 = math.nan
+    return RecoveryProblem(
         start=q, goal=goal,
         lower=model.lower if lower is None else lower,
         upper=model.upper if upper is None else upper,
-        orientation_offset=offset, start_violation=0.0,
-        start_supported=bool(pred.support.stable[0]),
-        mode=cmap.constraints.mode if mode is None else mode,
-        check_step=check_step, angle_scale=angle_scale_of(cmap),
+        orientation_offset=offset, start_violation=v0,
+        start_supported=bool(sup.stable[0]),
+        mode=mode, check_step=check_step, angle_scale=angle_scale,
     )
-    v0 = float(violation_scalar(cmap, draft, q[None])[0])
-    return dataclasses.replace(draft, start_violation=v0)
 
 
 def anchored_state(cmap: ConstraintMap, Q: np.ndarray, orientation_offset: np.ndarray
@@ -187,12 +190,25 @@ def anchored_state(cmap: ConstraintMap, Q: np.ndarray, orientation_offset: np.nd
                                                                strict=True)))
         return TaskState(*(np.concatenate([getattr(p, name) for p in parts])
                            for name in ("tips_in_local", "roll", "pitch")), support)
+    tips_in_body, sup = _predict_body(cmap, Q)
+    return _anchor(tips_in_body, sup, orientation_offset)
+
+
+def _predict_body(cmap: ConstraintMap, Q: np.ndarray) -> tuple[np.ndarray, Support]:
+    """The model's prediction for Q (n, nq): tips in B (n, L, 3) [m] and the support (the
+    same prediction as ConstraintMap.predict, without its rotation into L)."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         tips_in_body, com = cmap.model.tips_and_com(Q)
-        # the same prediction as ConstraintMap.predict, without its rotation into L
         sup = cmap.support.predict(tips_in_body, com, with_margin=cmap.min_margin > 0)
         if cmap.min_margin > 0:
             sup = sup._replace(stable=sup.stable & (sup.margin >= cmap.min_margin))
+    return tips_in_body, sup
+
+
+def _anchor(tips_in_body: np.ndarray, sup: Support, orientation_offset: np.ndarray
+            ) -> TaskState:
+    """The anchored state: predicted roll/pitch plus the offset (2,) [rad], tips in L."""
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         roll = sup.roll + orientation_offset[0]
         pitch = sup.pitch + orientation_offset[1]
         tips = rotate_to_local(tips_in_body, roll, pitch)
