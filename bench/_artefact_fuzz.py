@@ -24,7 +24,6 @@ Families:
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import math
 import traceback
@@ -38,6 +37,7 @@ import h5py
 import numpy as np
 from _draw import Draw, RngDraw, pick
 
+from hexrun.artefact.reader import sha256_hex
 from hexrun.artefact.schema import SCHEMA_VERSION
 
 REPO = Path(__file__).resolve().parents[1]
@@ -228,11 +228,6 @@ def _edit(g: Golden, out: Path, fn: Callable[[h5py.File], str]) -> str:
         return f"(not storable: {type(exc).__name__}) -> golden"
 
 
-def sha256_of(arr: np.ndarray) -> str:
-    data = np.ascontiguousarray(arr, dtype=arr.dtype.newbyteorder("<"))
-    return hashlib.sha256(data).hexdigest()
-
-
 def _replace(f: h5py.File, name: str, data: np.ndarray | None, *, sha: str | None,
              **create: Any) -> None:
     del f[name]
@@ -315,7 +310,7 @@ def resize(draw: Draw, g: Golden, out: Path) -> str:
             data = None
             create = {"shape": shape, "dtype": arr.dtype,
                       "chunks": (min(rows, 1024), *arr.shape[1:])}
-        sha = (sha256_of(data) if data is not None and fix_sha
+        sha = (sha256_hex(data) if data is not None and fix_sha
                else (old_sha if draw.integer(0, 1) else "0" * 64))
         _replace(f, name, data, sha=sha, **create)
         if fix_count:  # let the shape check pass, to reach the later ones
@@ -337,7 +332,7 @@ def retype(draw: Draw, g: Golden, out: Path) -> str:
         arr = f[name][()]
         with np.errstate(all="ignore"):
             data = arr.astype(dtype)
-        _replace(f, name, data, sha=sha256_of(data) if fix_sha else f[name].attrs["sha256"])
+        _replace(f, name, data, sha=sha256_hex(data) if fix_sha else f[name].attrs["sha256"])
         return f"retype /{name} to {dtype}"
 
     return _edit(g, out, fn)
@@ -367,7 +362,7 @@ def values(draw: Draw, g: Golden, out: Path) -> str:
                     flat[i] = np.array(value).astype(flat.dtype)
         f[name][...] = arr
         if fix_sha:
-            f[name].attrs["sha256"] = sha256_of(arr)
+            f[name].attrs["sha256"] = sha256_hex(arr)
         return f"values /{name}{idx} = {special}, sha {'fixed' if fix_sha else 'stale'}"
 
     return _edit(g, out, fn)

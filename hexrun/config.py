@@ -376,13 +376,7 @@ def runtime_from_table(t: _Table) -> RuntimeConfig:
 def load_runtime_config(path: str | Path) -> RuntimeConfig:
     """Read only the ``[runtime]`` table of a TOML file (what the robot needs besides the
     artefact). Raises ConfigError."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError("<file>", str(path), f"a readable TOML file ({exc.strerror})") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("<file>", str(path), f"valid TOML ({exc})") from exc
+    data = _read_toml(Path(path))
     return runtime_from_table(_Table(data.get("runtime", {}), "runtime"))
 
 
@@ -410,12 +404,16 @@ def load_config(path: str | Path) -> HexstabConfig:
         ConfigError: unreadable file, bad TOML, or any invalid entry.
     """
     path = Path(path)
+    return config_from_dict(_read_toml(path), path.parent, source=str(path.resolve()))
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file. Raises ConfigError (key ``<file>``) if unreadable or invalid."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError("<file>", str(path), f"a readable TOML file ({exc.strerror})") from exc
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("<file>", str(path), f"valid TOML ({exc})") from exc
-    return config_from_dict(data, path.parent, source=str(path.resolve()))

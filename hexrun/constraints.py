@@ -181,6 +181,24 @@ class ConstraintMap:
         return ConstraintMap(self.model, self.constraints.with_mode(mode),
                              self.support.contact_tol, self.min_margin)
 
+    def explain_unstable(self, q: np.ndarray, *, mm_digits: int = 3,
+                         deg_digits: int = 4) -> str:
+        """Why one configuration (nq,) is outside M_stable under the predicted orientation,
+        in words (the legs, angles and support that fail, in the map's mode)."""
+        cons = self.constraints
+        with np.errstate(over="ignore", invalid="ignore"):  # absurd values: inf is fine
+            v = cons.violation(self.predict(q), inner=True)
+        reasons = []
+        if cons.mode != "orientation":
+            reasons += [f"leg {self.model.leg_names[leg]} tip {v.tips[0, leg] * 1000:.{mm_digits}f}"
+                        " mm outside its inner cuboid" for leg in np.flatnonzero(v.tips[0] > 0)]
+        if cons.mode != "tips":
+            reasons += [f"{name} {np.degrees(v.angles[0, i]):.{deg_digits}f} deg over its limit"
+                        for i, name in enumerate(("roll", "pitch")) if v.angles[0, i] > 0]
+        if v.unsupported[0]:
+            reasons.append("no stable resting support predicted")
+        return "; ".join(reasons) or "outside M_stable"
+
     def predict(self, q: np.ndarray, *, with_margin: bool = False) -> TaskState:
         """f_C^T with the orientation predicted from the model (planning): q (n, nq)."""
         q = np.asarray(q, dtype=float).reshape(-1, self.model.nq)

@@ -14,6 +14,7 @@ import numpy as np
 
 from hexsim.experiment import ExperimentResult, Outcome
 from hexsim.report import CONDITION_TITLES, LEG_TITLES, PAPER_SIGMA, per_leg
+from hexsim.scenario import CONDITIONS
 
 COLOURS = {"none": "black", "orientation": "tab:blue", "tips": "tab:orange",
            "both": "tab:green", "pid": "tab:purple"}
@@ -73,7 +74,7 @@ def plot_fig9(result: ExperimentResult, path: Path, leg: str | None = None) -> P
     window = result.protocol.scenario.window_s
     fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for j, (ax, name) in enumerate(zip(axs, ("(a) roll", "(b) pitch"), strict=True)):
-        for c in ("none", "orientation", "tips", "both", "pid"):
+        for c in CONDITIONS:
             if c in runs:
                 tr = runs[c].traces["truth"]
                 ls, lw = STYLES[c]

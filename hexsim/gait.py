@@ -286,22 +286,4 @@ def check_cycle_stable(cmap: ConstraintMap, cycle: Cycle) -> None:
     mode = cmap.constraints.mode
     raise CycleError(f"cycle leaves M_stable (mode '{mode}') at {bad.size} of {cycle.n_samples} "
                      f"samples; first at phase {cycle.phase[k]:.6f}: "
-                     f"{_why_unstable(cmap, cycle.q[k])}")
-
-
-def _why_unstable(cmap: ConstraintMap, q: np.ndarray) -> str:
-    state = cmap.predict(q)
-    cons = cmap.constraints
-    v = cons.violation(state, inner=True)
-    reasons = []
-    if cons.mode != "orientation":
-        for leg in np.nonzero(v.tips[0] > 0)[0]:
-            reasons.append(f"leg {cmap.model.leg_names[leg]} tip {v.tips[0, leg] * 1000:.2f} mm "
-                           f"outside its inner cuboid")
-    if cons.mode != "tips":
-        for i, name in enumerate(("roll", "pitch")):
-            if v.angles[0, i] > 0:
-                reasons.append(f"{name} {np.degrees(v.angles[0, i]):.3f} deg over its limit")
-    if v.unsupported[0]:
-        reasons.append("no stable resting support predicted")
-    return "; ".join(reasons) or "outside M_stable"
+                     f"{cmap.explain_unstable(cycle.q[k], mm_digits=2, deg_digits=3)}")

@@ -27,7 +27,7 @@ from typing import Any
 
 from hexsim.experiment import ExperimentResult, Outcome, Protocol
 from hexsim.metrics import mean_finite
-from hexsim.scenario import Scenario, Trial
+from hexsim.scenario import STABILISER_CONDITIONS, Scenario, Trial
 
 LEG_TITLES = {"lf": "Front left", "rf": "Front right", "lm": "Middle left",
               "rm": "Middle right", "lr": "Rear left", "rr": "Rear right"}
@@ -98,7 +98,7 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
         # every leg's mean t_rec no worse than the paper's slowest leg (Table 5: 1.49 s)
         trec = [v for v in per_leg(rows, "both", "t_rec_s").values() if math.isfinite(v)]
         stab_topples = sum(out["conditions"][c]["topples"] for c in conds
-                           if c in ("orientation", "tips", "both"))
+                           if c in STABILISER_CONDITIONS)
         out["targets"] = {
             "sigma_2x": bool(both["ratio_roll"] >= 2 and both["ratio_pitch"] >= 2),
             "sigma_3x": bool(both["ratio_roll"] >= 3 and both["ratio_pitch"] >= 3),
@@ -209,7 +209,7 @@ def tables_markdown(result: ExperimentResult) -> str:
     for c in ("none", "orientation", "tips", "both", "pid"):
         if c in conds:
             parts += ["", sigma_table(rows, c, legs, numbers[c])]
-    if any(c in conds for c in ("both", "tips", "orientation")):
+    if any(c in conds for c in STABILISER_CONDITIONS):
         parts += ["", trec_table(rows, legs, conds)]
     if result.plain_rows:
         parts += ["", "**False detections** on plain floor (no plate):", "",

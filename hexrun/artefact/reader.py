@@ -678,7 +678,7 @@ class _Loader:
                        f"{bad.size} of {idx.size} checked points are not in M_stable (mode "
                        f"{cmap.constraints.mode!r}) under the stored robot model and "
                        f"constraints; first: point {k} (tree {int(tree[k])}, depth "
-                       f"{int(depth[k])}): {_why_unstable(cmap, points[k])}", "/" + S.D_POINTS)
+                       f"{int(depth[k])}): {cmap.explain_unstable(points[k])}", "/" + S.D_POINTS)
 
 
 def _dataset_problem(oid: Any) -> str:
@@ -691,19 +691,3 @@ def _dataset_problem(oid: Any) -> str:
     if dcpl.get_external_count() > 0:
         return "dataset stored in external raw files"
     return ""
-
-
-def _why_unstable(cmap: ConstraintMap, q: np.ndarray) -> str:
-    cons = cmap.constraints
-    with np.errstate(over="ignore", invalid="ignore"):  # absurd stored values: inf is fine
-        v = cons.violation(cmap.predict(q), inner=True)
-    reasons = []
-    if cons.mode != "orientation":
-        reasons += [f"leg {cmap.model.leg_names[leg]} tip {v.tips[0, leg] * 1000:.3f} mm outside "
-                    "its inner cuboid" for leg in np.flatnonzero(v.tips[0] > 0)]
-    if cons.mode != "tips":
-        reasons += [f"{name} {np.degrees(v.angles[0, i]):.4f} deg over its limit"
-                    for i, name in enumerate(("roll", "pitch")) if v.angles[0, i] > 0]
-    if v.unsupported[0]:
-        reasons.append("no stable resting support predicted")
-    return "; ".join(reasons) or "outside M_stable"
