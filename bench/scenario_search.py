@@ -69,7 +69,7 @@ from _common import machine, write_json
 from hexrun.config import load_config
 from hexrun.robot import build_robot
 from hexsim.experiment import Protocol, run_protocol
-from hexsim.runner import Setup, measure_footholds, run_episode
+from hexsim.runner import Setup, run_episode
 from hexsim.scenario import Scenario, Trial, landing_times, trial_offset
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,8 +159,7 @@ def build_setup(scenario: Scenario, gait: dict[str, Any], stance: dict[str, Any]
     base = load_config(CONFIG)
     config = replace(base, gait=replace(base.gait, **gait),
                      stance=replace(base.stance, **stance))
-    setup = Setup(config, build_robot(config), None, scenario=scenario)
-    return replace(setup, footholds=measure_footholds(setup))
+    return Setup(config, build_robot(config), None, scenario=scenario).with_footholds()
 
 
 def other_feet_on_plate(setup: Setup, leg: str, trial: int = 0) -> dict[str, list[float]]:

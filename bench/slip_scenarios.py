@@ -42,7 +42,7 @@ from hexrun.config import load_config
 from hexrun.robot import build_robot
 from hexsim.executor import ExecutorConfig
 from hexsim.experiment import Protocol, run_protocol
-from hexsim.runner import Setup, measure_footholds
+from hexsim.runner import Setup
 from hexsim.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,8 +93,7 @@ def unstabilised(name: str, scenario: dict[str, Any], gait: dict[str, Any]) -> d
     base = load_config(CONFIG)
     config = replace(base, gait=replace(base.gait, **gait))
     sc = replace(Scenario(), **scenario)
-    setup = Setup(config, build_robot(config), None, scenario=sc)
-    setup = replace(setup, footholds=measure_footholds(setup))
+    setup = Setup(config, build_robot(config), None, scenario=sc).with_footholds()
     rows = run_protocol(setup, Protocol(legs=LEGS, trials=1, conditions=("none",),
                                         plain_walk=False, scenario=sc)).slip_rows
     out = _means(rows)
@@ -108,7 +107,7 @@ def ablation(name: str, executor: dict[str, Any], earlier_order: bool) -> dict[s
     config = load_config(CONFIG)
     setup = Setup(config, build_robot(config), load(ROOT / "artifacts" / "phantomx_tripod.h5"),
                   executor=ExecutorConfig(**executor))
-    setup = replace(setup, footholds=measure_footholds(setup))
+    setup = setup.with_footholds()
     hexrun_order = stable_list.StableList.candidates
     if earlier_order:
         stable_list.StableList.candidates = _earlier_order  # type: ignore[method-assign]

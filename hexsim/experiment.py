@@ -28,7 +28,7 @@ from hexrun.config import load_config
 from hexrun.errors import ConfigError, HexstabError, SimulationError
 from hexrun.robot import build_robot
 from hexsim.metrics import angle_stats, count_events, recovery_stats
-from hexsim.runner import Episode, Setup, measure_footholds, run_episode
+from hexsim.runner import Episode, Setup, run_episode
 from hexsim.scenario import (
     CONDITIONS,
     STABILISER_CONDITIONS,
@@ -217,8 +217,7 @@ def make_setup(config_path: str | Path, artefact_path: str | Path | None,
     config = load_config(config_path)
     robot = build_robot(config)
     cache = load(artefact_path) if artefact_path is not None else None
-    setup = Setup(config, robot, cache, scenario=scenario)
-    return replace(setup, footholds=measure_footholds(setup))
+    return Setup(config, robot, cache, scenario=scenario).with_footholds()
 
 
 def run_protocol(setup: Setup, protocol: Protocol, *,

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -106,6 +106,11 @@ class Setup:
                               f"the gait the artefact was built for (its cycle starts "
                               f"{gap:.3g} rad away): rebuild the cache from this config "
                               f"({self.cache.path})")
+
+    def with_footholds(self) -> Setup:
+        """This setup with the footholds measured (:func:`measure_footholds`): what slip
+        runs need to place their plates."""
+        return replace(self, footholds=measure_footholds(self))
 
     @property
     def gait(self) -> TripodGait:
