@@ -5,7 +5,7 @@ hexapod (tests/robots.py) whose TOML scales the tracking detector's tip limits a
 recovery path's tip step to the robot. This script measures why: for two generated robots,
 the test's (links 40 / 70 / 250 mm, stance 200 mm high) and a compact one (tibia 150 mm,
 stance 110 mm), each with hexrun's default ``[runtime]`` lengths (the default PhantomX's:
-``track_tip_error_mm`` 30, ``track_tip_rate_mm_s`` 250, ``path_tip_step_mm`` 3) and with
+``track_travel_mm`` 30, ``track_speed_mm_s`` 250, ``path_tip_step_mm`` 3) and with
 them scaled by foot reach / 270 mm, it runs the plate scenario on every leg (3 trials,
 conditions none and both) and a plain-floor walk, and reports per variant: sigma and peak
 tilt (means over legs), runs with a detection, recoveries, topples, false detections.
@@ -66,7 +66,7 @@ def measure(spec: HexapodSpec, folder: Path) -> dict[str, Any]:
     t0 = time.perf_counter()
     result = run_protocol(make_setup(toml, artefact, protocol.scenario, timing), protocol)
     out: dict[str, Any] = {"runtime": {k: v for k, v in config.runtime.__dict__.items()
-                                       if k in ("track_tip_error", "track_tip_rate",
+                                       if k in ("track_travel", "track_speed",
                                                 "path_tip_step")},
                            "wall_s": time.perf_counter() - t0, "conditions": {}}
     for cond in protocol.conditions:

@@ -49,7 +49,7 @@ SWEEPS: dict[str, tuple[str, str, list[float]]] = {
     # name: (what it sets, its unit in the plot, values); "sim." sets SimConfig, "plate."
     # the plate scenario, scaled from the unit to SI in `_apply`
     "servo_compliance_deg": ("sim.compliance", "deg", [9.28, 18.56, 37.1]),
-    "servo_torque_nm": ("sim.force_limit", "N m", [1.2, 1.5, 1.8]),
+    "servo_torque_nm": ("sim.force_limit", "N m", [1.2, 1.5, 1.66, 1.8]),
     "backlash_deg": ("sim.backlash", "deg", [0.0, 0.5, 1.0, 2.0]),
     "payload_kg": ("sim.payload", "kg", [0.0, 0.3, 0.6, 1.0]),
     "payload_height_mm": ("sim.payload_pos", "mm", [-40.0, 0.0, 40.0, 80.0]),
@@ -199,7 +199,8 @@ def main() -> int:
     setup = Setup(config, build_robot(config), None, scenario=world.scenario("plate"),
                   timing=world.timing, sim=world.sim, sensors=world.sensors).with_footholds()
     default = {"servo_compliance_deg": world.sim.compliance / DEG,
-               "servo_torque_nm": 1.8, "backlash_deg": world.sim.backlash / DEG,
+               "servo_torque_nm": world.sim.force_limit or 1.8,
+               "backlash_deg": world.sim.backlash / DEG,
                "payload_kg": world.sim.payload, "payload_height_mm": 0.0,
                "foot_friction": world.sim.foot_friction, "armature_kg_m2": world.sim.armature,
                "plate_friction": world.scenario("plate").friction, "plate_size_scale": 1.0}

@@ -292,6 +292,9 @@ def experiment(
                                  "condition; from the --scenario list (default: all).")]
     = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of --randomised.")] = 0,
+    plain_walk: Annotated[float | None, typer.Option(
+        min=1.0, metavar="SECONDS", help="Each plain-floor walk's length (default: the "
+                                         "config's plain_walk_s; 20 s with --quick).")] = None,
 ) -> None:
     """Run the paper's slip experiment in MuJoCo: tables 1-5 and figures 8-9 with ours beside."""
     import os
@@ -355,7 +358,8 @@ def experiment(
             typer.echo(f"randomised: {len(done[0].outcomes)} runs in {done[0].wall_s:.0f} s "
                        f"-> {done[1]['tables']}")
             return
-        timing = replace(world.timing, plain_walk_s=20.0) if quick else world.timing
+        walk_s = plain_walk or (20.0 if quick else world.timing.plain_walk_s)
+        timing = replace(world.timing, plain_walk_s=walk_s)
         protocols = [Protocol(legs=leg_names, trials=trials or (1 if quick else 3),
                               conditions=names(conditions) or CONDITIONS,
                               jobs=jobs or os.cpu_count() or 1,

@@ -26,11 +26,12 @@ RUNTIME_KEYS: dict[str, tuple[str, float]] = {
     "joint_timeout": ("joint_timeout_s", 1.0), "imu_timeout": ("imu_timeout_s", 1.0),
     "seed": ("seed", 1.0), "straight_line_first": ("straight_line_first", 1.0),
     "track_detection": ("track_detection", 1.0),
-    "track_tip_error": ("track_tip_error_mm", 1000.0),
-    "track_tip_rate": ("track_tip_rate_mm_s", 1000.0),
+    "track_travel": ("track_travel_mm", 1000.0),
+    "track_speed": ("track_speed_mm_s", 1000.0),
     "track_rate_samples": ("track_rate_samples", 1.0),
     "track_arm_samples": ("track_arm_samples", 1.0),
     "candidate_order": ("candidate_order", 1.0), "resume_phase": ("resume_phase", 1.0),
+    "resume_blend": ("resume_blend_s", 1.0),
     "recovery_lift": ("recovery_lift", 1.0),
     "servo_stiffness": ("servo_stiffness_nm_rad", 1.0),
     "plan_iterations": ("plan_iterations", 1.0), "shortcut_steps": ("shortcut_steps", 1.0),
@@ -68,14 +69,17 @@ class RuntimeConfig:
             paper, which always plans; see docs/runtime.md).
         track_detection: also detect a slip by tracking the gait cycle (an extension:
             :mod:`hexrun.tracking`, docs/runtime.md).
-        track_tip_error: tip error limit of the tracking detector [m].
-        track_tip_rate: tip error rate limit of the tracking detector [m/s].
+        track_travel: the tracking detector's limit on a supporting foot's motion against
+            the other supporting feet (a change of distance between them) [m].
+        track_speed: ... and on that change's rate [m/s].
         track_rate_samples: joint samples in the rate fit.
         track_arm_samples: calm joint samples before the tracking detector is armed.
         candidate_order: "central" (the candidates ranked by centrality, a deviation:
             :mod:`hexrun.recovery.preference`) or "paper" (Algorithm 2's order).
         resume_phase: "step_out" (resume where the slipped leg lifts off, an extension) or
             "nearest" (the cycle sample nearest c_current).
+        resume_blend: how long the gait engine blends back to the cycle on a resume before
+            its phase runs on [s] (the robot's gait engine; hexsim's executor takes it).
         servo_stiffness: the servos' position stiffness [N m/rad]; > 0: recovery paths come
             with the commands that make the compliant servos end on them
             (:mod:`hexrun.recovery.deflection`, a deviation); 0: command the path.
@@ -114,12 +118,13 @@ class RuntimeConfig:
     seed: int = 0
     straight_line_first: bool = True
     track_detection: bool = True
-    track_tip_error: float = 0.04
-    track_tip_rate: float = 0.3
+    track_travel: float = 0.02
+    track_speed: float = 0.25
     track_rate_samples: int = 3
     track_arm_samples: int = 5
     candidate_order: str = "central"
     resume_phase: str = "step_out"
+    resume_blend: float = 0.4
     recovery_lift: float = 0.85
     servo_stiffness: float = 0.0
     plan_iterations: int = 300
@@ -155,10 +160,10 @@ def read_runtime(t: Table) -> RuntimeConfig | None:
         "seed": t.integer("seed", lo=0, hi=2**31 - 1, default=d.seed),
         "straight_line_first": t.boolean("straight_line_first", default=d.straight_line_first),
         "track_detection": t.boolean("track_detection", default=d.track_detection),
-        "track_tip_error": t.number("track_tip_error_mm", lo=0, lo_open=True,
-                                    default=d.track_tip_error * 1000),
-        "track_tip_rate": t.number("track_tip_rate_mm_s", lo=0, lo_open=True,
-                                   default=d.track_tip_rate * 1000),
+        "track_travel": t.number("track_travel_mm", lo=0, lo_open=True,
+                                    default=d.track_travel * 1000),
+        "track_speed": t.number("track_speed_mm_s", lo=0, lo_open=True,
+                                   default=d.track_speed * 1000),
         "track_rate_samples": t.integer("track_rate_samples", lo=2, hi=1000,
                                         default=d.track_rate_samples),
         "track_arm_samples": t.integer("track_arm_samples", lo=1, hi=100_000,
@@ -166,6 +171,7 @@ def read_runtime(t: Table) -> RuntimeConfig | None:
         "candidate_order": t.string("candidate_order", CANDIDATE_ORDERS,
                                     default=d.candidate_order),
         "resume_phase": t.string("resume_phase", RESUME_PHASES, default=d.resume_phase),
+        "resume_blend": t.number("resume_blend_s", lo=0, hi=5, default=d.resume_blend),
         "recovery_lift": t.number("recovery_lift", lo=0, hi=1, default=d.recovery_lift),
         "servo_stiffness": t.number("servo_stiffness_nm_rad", lo=0,
                                     default=d.servo_stiffness),

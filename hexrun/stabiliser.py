@@ -36,7 +36,7 @@ from hexrun.recovery.walk import CandidateWalk
 from hexrun.sensing import check_joints, check_quaternion, check_time
 from hexrun.stable_list import StableList
 from hexrun.support import SupportPredictor
-from hexrun.tracking import CycleTracker
+from hexrun.tracking import CycleTracker, cycle_sample_dt
 
 
 class _Mode(enum.Enum):
@@ -88,9 +88,10 @@ class Stabiliser:
                                         max_iterations=cfg.plan_iterations,
                                         shortcut_steps=cfg.shortcut_steps)
         self._tracker = CycleTracker(
-            cache.model, cache.cycle_q, error_limit=cfg.track_tip_error,
-            rate_limit=cfg.track_tip_rate, rate_samples=cfg.track_rate_samples,
-            arm_samples=cfg.track_arm_samples, contact_tol=self.cmap.support.contact_tol)
+            cache.model, cache.cycle_q, travel_limit=cfg.track_travel,
+            speed_limit=cfg.track_speed, rate_samples=cfg.track_rate_samples,
+            arm_samples=cfg.track_arm_samples, contact_tol=self.cmap.support.contact_tol,
+            sample_dt=cycle_sample_dt(cache.cycle_time, cache.cycle_period))
         self.ground = GroundPlane(enabled=cfg.estimate_ground,
                                   time_constant=cfg.ground_time_constant,
                                   rate_limit=cfg.ground_rate_limit, max_tilt=cfg.ground_tilt_max)
@@ -335,9 +336,8 @@ class Stabiliser:
         """Back inside M_constr: the gait resumes at the slipped leg's lift-off (resume_phase
         "step_out", when the legs of the detection are known and lift off in the cycle) or
         at the cycle sample nearest c_current."""
-        idx = self._tracker.lift_off_index(self._slip_legs) \
-            if self.config.resume_phase == "step_out" else None
-        how = "step_out"
+        how = self.config.resume_phase
+        idx = self._tracker.lift_off_index(self._slip_legs) if how == "step_out" else None
         if idx is None:
             d = np.linalg.norm(self.cache.cycle_q - q, axis=1)
             idx, how = int(np.argmin(d)), "nearest"
@@ -349,6 +349,7 @@ class Stabiliser:
                       executed_paths=e.paths, phase=phase, phase_from=how)
         self._mode = _Mode.WALKING
         self._walk.stop()
+        self._tracker.reset(idx, t + self.config.resume_blend)  # the gait goes on there
         self._new_joints = False
         return Decision(Kind.RESUME, t, phase=phase, reason=f"t_rec {t_rec:.3f} s",
                         t_detect=e.t_detect, planning_calls=e.attempts, executed_paths=e.paths)
@@ -390,3 +391,4 @@ def _finite_or_nan(t: object) -> float:
     except (TypeError, ValueError):
         return math.nan
     return tf if math.isfinite(tf) else math.nan
+

@@ -246,8 +246,8 @@ class HexapodSpec:
         }
         if self.scaled_runtime:  # hexrun's defaults are sized for the default robot
             d = RuntimeConfig()
-            tables["runtime"].update({"track_tip_error_mm": round(d.track_tip_error * mm * k, 1),
-                                      "track_tip_rate_mm_s": round(d.track_tip_rate * mm * k, 1),
+            tables["runtime"].update({"track_travel_mm": round(d.track_travel * mm * k, 1),
+                                      "track_speed_mm_s": round(d.track_speed * mm * k, 1),
                                       "path_tip_step_mm": round(d.path_tip_step * mm * k, 2)})
         for name, values in self.extra_toml.items():
             tables.setdefault(name, {}).update(values)

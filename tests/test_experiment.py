@@ -449,3 +449,32 @@ def test_both_with_pid_levels_while_walking_and_hands_over_on_detection(setup: S
     loop.on_sample(ImuSample(0.2, 0.2, np.array(quat), tilt, 0.0, np.zeros(3)))
     assert np.all(loop.pid.correction == 0.0)
     loop.close()
+
+
+def _cond(**kw: float) -> dict[str, float]:
+    base = dict(ratio_roll=1.0, ratio_pitch=1.0, topples=0, unrecovered=0, t_rec_s=math.nan,
+                tilt_at_resume_deg=math.nan, executed_per_recovery=math.nan,
+                detect_travel_mm=math.nan, sigma_roll_deg=1.0, sigma_pitch_deg=1.0,
+                peak_roll_deg=2.0, peak_pitch_deg=2.0, rms_tilt_deg=1.5)
+    return {**base, **kw}
+
+
+def test_targets_need_every_metric_and_axis_below_the_pid() -> None:
+    from hexsim.experiment.summary import targets
+
+    both = _cond(ratio_roll=4.0, ratio_pitch=3.5, t_rec_s=0.4, tilt_at_resume_deg=0.5,
+                 executed_per_recovery=1.0, detect_travel_mm=15.0, sigma_roll_deg=0.3,
+                 sigma_pitch_deg=0.3, peak_roll_deg=0.7, peak_pitch_deg=0.7, rms_tilt_deg=0.5)
+    out = {"conditions": {"none": _cond(sigma_roll_deg=1.2, sigma_pitch_deg=1.05,
+                                        rms_tilt_deg=3.0),
+                          "both": both, "pid": _cond(peak_pitch_deg=0.6)},
+           "false_detections": {"both": 0, "pid": 0}}
+    t = targets(out, {"lf": 0.4, "rr": 0.45}, ["none", "both", "pid"])
+    assert t["sigma_3x"] and t["t_rec_mean_0.5s"] and t["detect_travel_20mm"]
+    assert t["level_at_resume_1deg"] and t["executed_per_slip_1.3"]
+    assert not t["better_than_pid"]  # the PID's peak pitch is lower
+    out["conditions"]["pid"]["peak_pitch_deg"] = 3.0
+    assert targets(out, {"lf": 0.4}, ["none", "both", "pid"])["better_than_pid"]
+    out["false_detections"]["pid"] = 1
+    assert not targets(out, {"lf": 0.4}, ["none", "both", "pid"])["zero_false_detections"]
+    assert targets({"conditions": {"both": both}, "false_detections": {}}, {}, ["both"]) == {}

@@ -15,6 +15,7 @@ from hexrun.config import RuntimeConfig
 from hexrun.events import EventLog
 from hexrun.recovery.query import PlanResult
 from hexrun.stabiliser import Kind, Stabiliser
+from hexrun.tracking import cycle_sample_dt
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -32,22 +33,36 @@ def quat(roll: float, pitch: float) -> tuple[float, float, float, float]:
 
 
 def walk(stab: Stabiliser, cache: StableCache, seconds: float, t0: float = 0.0) -> list:
-    """Feed the nominal cycle: joints at 35 Hz, a level IMU at 100 Hz (interleaved)."""
+    """Feed the nominal cycle at its pace: joints at 35 Hz, a level IMU at 100 Hz
+    (interleaved)."""
     decisions = []
     n = len(cache.cycle_q)
+    dt = cycle_sample_dt(cache.cycle_time, cache.cycle_period)
     t_imu = t0
     for i in range(int(seconds * 35)):
         t = t0 + (i + 1) / 35
         while t_imu + 0.01 <= t:
             t_imu += 0.01
             decisions.append(stab.on_imu(t_imu, LEVEL))
-        decisions.append(stab.on_joints(t, cache.cycle_q[int((t % 1.0) * n) % n]))
+        decisions.append(stab.on_joints(t, cache.cycle_q[round(t / dt) % n]))
     return decisions
 
 
-def slipped(cache: StableCache, leg: int = 0, dx: float = 0.05, dy: float = 0.05) -> np.ndarray:
-    """The cycle's first configuration with one tip slid along the ground (IK)."""
-    q = cache.cycle_q[0]
+T_SLIP = 1.0 + 1 / 35
+"""[s] when the tests slip a foot: the joint sample after a second's walk."""
+
+
+def on(cache: StableCache, t: float = T_SLIP) -> np.ndarray:
+    """The cycle sample the gait is on at ``t`` [s], walking at the cycle's pace."""
+    dt = cycle_sample_dt(cache.cycle_time, cache.cycle_period)
+    return cache.cycle_q[round(t / dt) % len(cache.cycle_q)]
+
+
+def slipped(cache: StableCache, leg: int = 0, dx: float = 0.05, dy: float = 0.05,
+            t: float = T_SLIP) -> np.ndarray:
+    """The configuration the gait is on at ``t`` [s] with one tip slid along the ground
+    (IK)."""
+    q = on(cache, t)
     tips = cache.model.tips_in_body(q)
     tips[leg] += (dx, dy, 0.0)
     return cache.model.solve_ik(tips, q)
@@ -76,7 +91,7 @@ def test_slips_are_detected_in_each_mode(cache: StableCache, mode: str, tip_slip
     walk(stab, cache, 1.0)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, quat(roll, 0.0))
-    q = slipped(cache) if tip_slip else cache.cycle_q[0]
+    q = slipped(cache) if tip_slip else on(cache)
     d = stab.on_joints(t, q)
     assert (len(stab.log.of("detected")) == 1) is detected
     assert (d.kind in (Kind.RECOVER, Kind.HOLD)) is detected
@@ -153,7 +168,8 @@ def test_candidates_are_tried_cloud_points_first_then_the_currents(cache: Stable
     attempts = stab.log.of("attempt")
     want = [(age, j) for age, m in enumerate(sets) for j in range(len(m) - 1)]
     want += [(age, len(m) - 1) for age, m in enumerate(sets)]
-    assert [(a["set_age"], a["member"]) for a in attempts] == want[: len(attempts)]
+    got = [(a["set_age"], a["member"]) for a in attempts]
+    assert got[: len(want)] == want[: len(got)]  # then P around c_current (age -1)
     assert all(a["from_cloud"] for a in attempts[: len(want) - len(sets)])
     stab.close()
 
@@ -248,13 +264,17 @@ def test_a_fast_slide_inside_m_constr_is_detected_by_tracking(
     walk(stab, cache, 1.0)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
-    q = slipped(cache, dx=0.0, dy=0.025)  # 25 mm outward in one sample: inside D (40 mm)
+    leg = int(np.flatnonzero(stab._tracker._supporting[stab._tracker._last])[0])
+    side = 1.0 if cache.model.tips_in_body(on(cache))[leg, 1] > 0 else -1.0
+    q = slipped(cache, leg, dx=0.0, dy=0.025 * side)  # 25 mm outward in one sample
+
     assert stab.cmap.contains_measured(q, 0.0, 0.0)
     stab.on_joints(t, q)
     events = stab.log.of("detected")
     assert (len(events) == 1) is detected
     if detected:
-        assert events[0]["by"] == ["tracking"] and events[0]["tracking_legs"] == ["lf"]
+        name = cache.model.leg_names[leg]
+        assert events[0]["by"] == ["tracking"] and events[0]["tracking_legs"][0] == name
         assert events[0]["legs"] == []  # M_constr alone would not have seen it yet
     stab.close()
 

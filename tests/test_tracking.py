@@ -13,7 +13,7 @@ from hexrun.artefact.reader import load
 from hexrun.errors import ConfigError
 from hexrun.recovery.preference import central_order, centrality, target_tips
 from hexrun.robot import Robot
-from hexrun.tracking import CycleTracker
+from hexrun.tracking import CycleTracker, cycle_sample_dt
 
 DT = 1 / 35  # joint sample period [s]
 
@@ -23,83 +23,185 @@ def cache(runtime_artefact: Path) -> StableCache:
     return load(runtime_artefact)
 
 
-def tracker(cache: StableCache, **kw: float) -> CycleTracker:
-    args = {"error_limit": 0.03, "rate_limit": 0.25, "rate_samples": 3, "arm_samples": 5,
-            "contact_tol": 0.001} | kw
+def tracker(cache: StableCache, **kw: object) -> CycleTracker:
+    args = {"travel_limit": 0.02, "speed_limit": 0.25, "rate_samples": 3, "arm_samples": 5,
+            "contact_tol": 0.001,
+            "sample_dt": cycle_sample_dt(cache.cycle_time, cache.cycle_period)} | kw
     return CycleTracker(cache.model, cache.cycle_q, **args)  # type: ignore[arg-type]
 
 
-def slid(cache: StableCache, i: int, leg: int, d: np.ndarray) -> np.ndarray:
-    """Cycle sample i with one tip moved by d (3,) [m] in B (IK from the sample)."""
+def at(cache: StableCache, t: float) -> int:
+    """The cycle sample the gait is on at ``t`` [s], walking at the cycle's pace."""
+    n = len(cache.cycle_q)
+    return round(t / cycle_sample_dt(cache.cycle_time, cache.cycle_period)) % n
+
+
+def moved(cache: StableCache, i: int, shift: np.ndarray, legs: list[int] | None = None,
+          yaw: float = 0.0) -> np.ndarray:
+    """Cycle sample i with the tips of ``legs`` (default: all) moved by ``shift`` (3,) [m]
+    and turned by ``yaw`` [rad] about B's z, in B (IK from the sample): all tips moved
+    alike is the body moving over feet that stay put."""
     q = cache.cycle_q[i]
     tips = cache.model.tips_in_body(q)
-    tips[leg] += d
+    c, s = np.cos(yaw), np.sin(yaw)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    sel = list(range(len(tips))) if legs is None else legs
+    tips[sel] = tips[sel] @ turn.T + shift
     return cache.model.solve_ik(tips, q)
+
+
+def supporting_leg(tr: CycleTracker, i: int) -> int:
+    """A leg the tracker counts as supporting at sample i, with two others."""
+    sup = np.flatnonzero(tr._supporting[i])
+    assert len(sup) >= 3
+    return int(sup[0])
+
+
+def walk(tr: CycleTracker, cache: StableCache, seconds: float, t0: float = 0.0) -> list:
+    """Feed the nominal cycle at its pace from t0: the verdicts."""
+    return [tr.update(t0 + k * DT, cache.cycle_q[at(cache, t0 + k * DT)])
+            for k in range(int(seconds / DT))]
 
 
 def test_the_nominal_cycle_arms_the_tracker_and_never_slips(cache: StableCache) -> None:
     tr = tracker(cache)
-    n = len(cache.cycle_q)
-    verdicts = [tr.update(k * DT, cache.cycle_q[(7 * k) % n]) for k in range(3 * n // 7)]
-    assert [v.armed for v in verdicts[:6]] == [False] * 4 + [True] * 2  # 5 calm samples
+    verdicts = walk(tr, cache, 3.0)
+    armed = [v.armed for v in verdicts]
+    first = armed.index(True)
+    assert 5 <= first <= 12 and all(armed[first:])  # the phase is found, then kept
     assert not any(v.slipping for v in verdicts)
-    assert max(float(v.tip_error.max()) for v in verdicts) < 1e-12
-    assert [v.phase_index for v in verdicts[:4]] == [0, 7, 14, 21]
+    # the cycle's own feet drift a few mm against each other while all six are down (the
+    # swing profile's ends): under half the limit
+    assert max(float(v.travel.max()) for v in verdicts) < 0.01
+    n = len(cache.cycle_q)
+    lag = [abs((v.phase_index - at(cache, k * DT) + n // 2) % n - n // 2)
+           for k, v in enumerate(verdicts)]
+    assert max(lag[first:]) <= 1  # the estimate is on the sample the gait is on
 
 
-def test_a_sliding_tip_is_reported_by_its_rate_before_its_error(cache: StableCache) -> None:
+def test_the_body_moving_over_its_feet_is_no_slip(cache: StableCache) -> None:
+    """Sag, a slope or a push move the body against all feet alike: no distance changes
+    beyond the nominal cycle's own (a twin tracker fed the unmoved samples)."""
+    tr, twin = tracker(cache), tracker(cache)
+    walk(tr, cache, 1.9)
+    walk(twin, cache, 1.9)
+    for k in range(1, 9):  # 5 mm and 0.6 deg more each sample, far over both limits' rates
+        t = 1.9 + k * DT
+        v = tr.update(t, moved(cache, at(cache, t), np.array([0.005, -0.003, 0.004]) * k,
+                               yaw=0.01 * k))
+        ref = twin.update(t, cache.cycle_q[at(cache, t)])
+        # the moved joints nudge the phase estimate (2 samples per sample at most)
+        assert not v.slipping and abs(v.phase_index - ref.phase_index) <= 2 * k
+        assert v.travel == pytest.approx(ref.travel, abs=1e-6)
+
+
+def test_a_sliding_supporting_foot_is_reported_and_blamed(cache: StableCache) -> None:
     tr = tracker(cache)
-    for k in range(6):  # armed on the cycle (phase index 0: every foot down)
-        tr.update(k * DT, cache.cycle_q[0])
-    speed, leg = 0.4, 2  # [m/s] outward along y, like a foot on a slippery plate
-    direction = np.array([0.0, 1.0, 0.0]) * np.sign(cache.model.tips_in_body(
-        cache.cycle_q[0])[leg, 1])
+    walk(tr, cache, 2.0)
+    t = 2.0
+    leg = supporting_leg(tr, at(cache, t + 6 * DT))
+    speed = 0.4  # [m/s] outward along y, like a foot on a slippery plate
+    side = np.sign(cache.model.tips_in_body(cache.cycle_q[0])[leg, 1])
     reported = None
-    for j in range(1, 20):
-        t = (5 + j) * DT
-        v = tr.update(t, slid(cache, 0, leg, direction * speed * j * DT))
+    for j in range(1, 6):
+        d = np.array([0.0, side, 0.0]) * speed * j * DT
+        v = tr.update(t + j * DT, moved(cache, at(cache, t + j * DT), d, [leg]))
         if v.slipping:
             reported = (j, v)
             break
     assert reported is not None
     j, v = reported
-    assert v.legs[0] == leg
-    # one step into the slide the fitted rate is half the speed (0.2 m/s, under the limit);
-    # two steps in it is the speed: the tip has moved 23 mm, under the 30 mm error limit,
-    # so the rate (0.4 > 0.25 m/s) is what reported it
-    assert j == 2 and v.tip_error[leg] < 0.03 < 0.25 < v.tip_rate[leg]
-    assert v.tip_rate[leg] == pytest.approx(speed, rel=1e-6)
+    assert v.legs[0] == leg  # the foot whose motion explains the changed distances
+    slid = speed * j * DT
+    # a distance changes by the slide's component along it: at most the slide, and with
+    # two partners in different directions at least a good part of it
+    assert j <= 3 and 0.3 * slid < v.travel[leg] <= slid + 1e-9
+    assert v.speed[leg] <= speed * 1.01
 
 
 def test_an_unarmed_tracker_reports_nothing_and_reset_disarms(cache: StableCache) -> None:
     tr = tracker(cache)
-    far = slid(cache, 0, 0, np.array([0.0, 0.06, 0.0]))  # 60 mm off: over the limit
-    assert not any(tr.update(k * DT, far).slipping for k in range(10))
-    assert not tr.armed
-    for k in range(10, 16):  # back on the cycle: the rate of that jump must settle first
-        tr.update(k * DT, cache.cycle_q[0])
-    assert not tr.armed
-    for k in range(16, 18):
-        tr.update(k * DT, cache.cycle_q[0])
+    far = moved(cache, 0, np.array([0.0, 0.06, 0.0]), [0])
+    assert not any(tr.update(k * DT, far).slipping for k in range(10))  # a robot standing
+    assert not tr.armed  # ... is not walking at the cycle's pace
+    walk(tr, cache, 1.0, t0=1.0)
     assert tr.armed
     tr.reset()
-    assert not tr.armed and not tr.update(1.0, far).slipping
+    assert not tr.armed and not tr.update(3.0, far).slipping
 
 
-def test_rate_is_the_least_squares_slope_of_the_error(cache: StableCache) -> None:
-    tr = tracker(cache, rate_samples=4, rate_limit=10.0, error_limit=1.0)
+def test_a_resume_seeds_the_phase_and_nothing_is_judged_during_the_blend(
+        cache: StableCache) -> None:
+    tr = tracker(cache)
+    walk(tr, cache, 2.0)
+    start, t_blend = 100, 2.4  # the gait goes on from sample 100 once the blend ends
+    tr.reset(start, t_blend)
+    q_off = moved(cache, start, np.array([0.03, 0.0, 0.0]), [1])  # dragged by the blend
+    for k in range(10):
+        v = tr.update(2.05 + k * 0.03, q_off if k % 2 else cache.cycle_q[start])
+        assert v.phase_index == start and not v.travel.any() and not v.slipping
+    for k in range(1, 20):  # then walks on from there at the cycle's pace
+        t = t_blend + k * DT
+        v = tr.update(t, cache.cycle_q[(start + at(cache, t - t_blend)) % len(cache.cycle_q)])
+    assert v.armed and not v.slipping
+    assert abs(v.phase_index - (start + at(cache, 19 * DT))) <= 1
+
+
+def test_the_phase_runs_on_where_the_joints_stand_still(cache: StableCache) -> None:
+    """Near a touchdown the nearest sample can stall while the gait runs on: the estimate
+    keeps the cycle's pace, nudged by at most a few samples."""
+    tr = tracker(cache)
+    walk(tr, cache, 2.0)
+    i0 = at(cache, 2.0)
+    for k in range(1, 6):
+        v = tr.update(2.0 + k * DT, cache.cycle_q[i0])  # the joints stall for 5 samples
+    n = len(cache.cycle_q)
+    behind = (at(cache, 2.0 + 5 * DT) - v.phase_index) % n
+    assert 0 < behind <= 5 * 2 + 1  # at most 2 samples per joint sample of pull
+    assert tr.armed
+
+
+def test_rate_is_the_least_squares_slope_of_the_distance_changes(cache: StableCache) -> None:
+    tr = tracker(cache, rate_samples=4, speed_limit=10.0, travel_limit=1.0)
+    walk(tr, cache, 2.0)
+    t0 = 2.0
+    leg = supporting_leg(tr, at(cache, t0 + 0.09))
+    times = t0 + np.array([0.0, 0.03, 0.05, 0.09])  # uneven sampling
     d = np.array([0.003, -0.004, 0.0])  # per 30 ms [m]
-    times = np.array([0.0, 0.03, 0.05, 0.09])  # uneven sampling
-    errors = []
-    tips_cycle = cache.model.tips_in_body(cache.cycle_q)
+    dists = []
     for t in times:
-        q = slid(cache, 0, 1, d * t / 0.03)
+        q = moved(cache, at(cache, t), d * (t - t0) / 0.03, [leg])
         v = tr.update(float(t), q)
-        errors.append(cache.model.tips_in_body(q) - tips_cycle[v.phase_index])  # (L, 3)
-    E = np.array(errors)  # (4, L, 3): reference slope by numpy's least squares, per leg
-    slope = np.polyfit(times, E.reshape(len(times), -1), 1)[0].reshape(E.shape[1:])
-    assert v.tip_rate == pytest.approx(np.linalg.norm(slope, axis=1), rel=1e-9, abs=1e-12)
-    assert v.tip_rate[1] > 0.1 and v.tip_error == pytest.approx(np.linalg.norm(E[-1], axis=1))
+        tips = cache.model.tips_in_body(q)
+        dists.append(np.linalg.norm(tips - tips[leg], axis=1))
+    sup = tr._supporting[v.phase_index]
+    D = np.array(dists)[:, sup]  # (4, supporting legs): reference slope by numpy
+    slope = np.abs(np.polyfit(times, D, 1)[0]).max()
+    assert v.speed[leg] == pytest.approx(slope, rel=1e-6)
+    assert v.speed[leg] > 0.1
+
+
+def test_a_foot_landing_early_on_the_support_plane_is_down(cache: StableCache) -> None:
+    """A sagging robot's feet land before the cycle's touchdown: a landing foot at the
+    plane of the supporting ones is judged from then on."""
+    tr = tracker(cache)
+    walk(tr, cache, 2.0)
+    n = len(cache.cycle_q)
+    leg = next(i for i in range(cache.model.n_legs)
+               if tr._landing[at(cache, 2.0 + DT), i] or tr._landing[at(cache, 2.3), i])
+    landing = np.flatnonzero(tr._landing[:, leg])
+    i = int(landing[-1])  # the last sample of its swing, just before the cycle's touchdown
+    tips = cache.model.tips_in_body(cache.cycle_q[i])
+    sup = tr._supporting[i]
+    tips[leg, 2] = tips[sup, 2].mean()  # down already
+    q = cache.model.solve_ik(tips, cache.cycle_q[i])
+    down = tr._landed(cache.model.tips_single(q), sup, tr._landing[i])
+    assert down[leg] and not down[sup].any()
+    lifted = tips.copy()
+    lifted[leg, 2] += 3 * tr.land_tol
+    q_up = cache.model.solve_ik(lifted, cache.cycle_q[i])
+    assert not tr._landed(cache.model.tips_single(q_up), sup, tr._landing[i])[leg]
+    assert n and tr.land_tol > 0
 
 
 def test_lift_off_follows_the_cycles_contact_pattern(cache: StableCache) -> None:
@@ -119,7 +221,7 @@ def test_bad_tracker_parameters_are_refused(cache: StableCache) -> None:
     with pytest.raises(ConfigError):
         tracker(cache, rate_samples=1)
     with pytest.raises(ConfigError):
-        tracker(cache, error_limit=0.0)
+        tracker(cache, travel_limit=0.0)
 
 
 def test_centrality_ranks_the_nominal_stance_first(robot: Robot) -> None:

@@ -23,6 +23,7 @@ from hexrun.config import HexstabConfig, load_config
 from hexrun.errors import ConfigError, HexstabError, SimulationError
 from hexrun.robot import Robot, build_robot
 from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
+from hexsim.control.executor import ExecutorConfig
 from hexsim.experiment.legs import leg_positions
 from hexsim.experiment.rows import plain_row, slip_row, traces_of
 from hexsim.experiment.runner import Setup, run_episode
@@ -187,7 +188,8 @@ def make_setup(config_path: str | Path, artefact_path: str | Path | None,
 
 def setup_for(config: HexstabConfig, robot: Robot, cache: StableCache | None, *,
               scenario: Scenario | None = None, timing: Timing | None = None) -> Setup:
-    """The setup of ``config``'s world (its physics, sensors, timing and baseline), without
+    """The setup of ``config``'s world (its physics, sensors, timing and baseline; the
+    executor blends back to the gait in the runtime's ``resume_blend_s``), without
     footholds (:meth:`Setup.with_footholds` measures them).
 
     Args:
@@ -197,7 +199,8 @@ def setup_for(config: HexstabConfig, robot: Robot, cache: StableCache | None, *,
     world = world_from_config(config)
     return Setup(config, robot, cache, scenario=scenario or world.scenario("plate"),
                  timing=timing or world.timing, sim=world.sim, sensors=world.sensors,
-                 pid=world.baseline)
+                 pid=world.baseline,
+                 executor=ExecutorConfig(blend_s=config.runtime.resume_blend))
 
 
 def run_protocol(setup: Setup, protocol: Protocol, *,

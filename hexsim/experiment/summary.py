@@ -1,5 +1,5 @@
 """An experiment's numbers over legs: per-leg means of a metric, and the summary per condition
-(means over legs, ratios to no stabilisation, the targets of issue 5) written to
+(means over legs, ratios to no stabilisation, the efficacy targets) written to
 ``summary.json``."""
 
 from __future__ import annotations
@@ -62,23 +62,42 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
             for axis in ("roll", "pitch"):
                 b, v = base[f"sigma_{axis}_deg"], s[f"sigma_{axis}_deg"]
                 s[f"ratio_{axis}"] = b / v if v and math.isfinite(b) and v > 0 else math.nan
-    both, pid = out["conditions"].get("both"), out["conditions"].get("pid")
-    if both is not None and base is not None:
-        # every leg's mean t_rec no worse than the paper's slowest leg (Table 5: 1.49 s)
-        trec = [v for v in per_leg(rows, "both", "t_rec_s").values() if math.isfinite(v)]
-        stab_topples = sum(out["conditions"][c]["topples"] for c in conds
-                           if c in STABILISER_CONDITIONS)
-        out["targets"] = {
-            "sigma_2x": bool(both["ratio_roll"] >= 2 and both["ratio_pitch"] >= 2),
-            "sigma_3x": bool(both["ratio_roll"] >= 3 and both["ratio_pitch"] >= 3),
-            "t_rec_within_paper": bool(trec and all(t <= PAPER_TREC_MAX_BOTH for t in trec)
-                                       and not both["unrecovered"]),
-            "no_topples_with_stabilisation": stab_topples == 0,
-            "zero_false_detections": bool(all(v == 0 for v in out["false_detections"].values())
-                                          and out["false_detections"]),
-        }
-        if pid is not None:
-            out["targets"]["better_than_pid"] = bool(
-                both["sigma_roll_deg"] < pid["sigma_roll_deg"]
-                and both["sigma_pitch_deg"] < pid["sigma_pitch_deg"])
+    out["targets"] = targets(out, per_leg(rows, "both", "t_rec_s"), conds)
     return out
+
+
+def targets(out: dict[str, Any], trec_per_leg: dict[str, float],
+            conds: Sequence[str]) -> dict[str, bool]:
+    """The efficacy issue's targets, met or not, from a summary's conditions (empty when
+    ``none`` or ``both`` did not run; the PID's and ``both+pid``'s only when they ran)."""
+    c = out["conditions"]
+    base, both, pid = c.get("none"), c.get("both"), c.get("pid")
+    if base is None or both is None:
+        return {}
+    trec = [v for v in trec_per_leg.values() if math.isfinite(v)]
+    stab_topples = sum(c[k]["topples"] for k in conds if k in STABILISER_CONDITIONS)
+    false = out["false_detections"]
+    t = {
+        "sigma_2x": bool(both["ratio_roll"] >= 2 and both["ratio_pitch"] >= 2),
+        "sigma_3x": bool(both["ratio_roll"] >= 3 and both["ratio_pitch"] >= 3),
+        "t_rec_within_paper": bool(trec and all(v <= PAPER_TREC_MAX_BOTH for v in trec)
+                                   and not both["unrecovered"]),
+        "t_rec_mean_0.5s": bool(math.isfinite(both["t_rec_s"]) and both["t_rec_s"] <= 0.5),
+        "level_at_resume_1deg": bool(math.isfinite(both["tilt_at_resume_deg"])
+                                     and both["tilt_at_resume_deg"] <= 1.0),
+        "executed_per_slip_1.3": bool(math.isfinite(both["executed_per_recovery"])
+                                      and both["executed_per_recovery"] <= 1.3),
+        "detect_travel_20mm": bool(math.isfinite(both["detect_travel_mm"])
+                                   and both["detect_travel_mm"] <= 20.0),
+        "no_topples_with_stabilisation": stab_topples == 0,
+        "zero_false_detections": bool(false and all(v == 0 for v in false.values())),
+    }
+    if pid is not None:
+        keys = ("sigma_roll_deg", "sigma_pitch_deg", "peak_roll_deg", "peak_pitch_deg",
+                "rms_tilt_deg")
+        t["better_than_pid"] = all(both[k] < pid[k] for k in keys)
+        best = c.get("both+pid")
+        if best is not None:
+            t["both+pid_best"] = all(best["rms_tilt_deg"] <= v["rms_tilt_deg"]
+                                     for v in c.values())
+    return t

@@ -124,8 +124,8 @@ def tables_markdown(result: ExperimentResult) -> str:
              f"wall time {result.wall_s:.0f} s on {result.protocol.jobs} process(es). "
              "Angles are the simulator's true roll and pitch over the metrics window "
              "(docs/experiments.md).", "", "## Summary (means over legs)", "", summary_table(s)]
-    if "targets" in s:
-        parts += ["", "Targets (issue 5): " + ", ".join(
+    if s["targets"]:
+        parts += ["", "Targets (efficacy issue, docs/results.md): " + ", ".join(
             f"{k.replace('_', ' ')}: {'yes' if v else '**no**'}" for k, v in s["targets"].items())]
     numbers = {"none": "1", "orientation": "2", "tips": "3", "both": "4", "pid": "P",
                "both+pid": "4P"}
