@@ -295,6 +295,10 @@ def experiment(
     plain_walk: Annotated[float | None, typer.Option(
         min=1.0, metavar="SECONDS", help="Each plain-floor walk's length (default: the "
                                          "config's plain_walk_s; 20 s with --quick).")] = None,
+    compute_scale: Annotated[float | None, typer.Option(
+        min=0.0, metavar="X", help="The controller's computing time x X (a robot computer; "
+                                   "default: the config's [experiment] compute_scale).")]
+    = None,
 ) -> None:
     """Run the paper's slip experiment in MuJoCo: tables 1-5 and figures 8-9 with ours beside."""
     import os
@@ -341,6 +345,9 @@ def experiment(
                                     else config.robot.legs)
         world = world_from_config(config)
         map_runs = None
+        if randomised is not None and compute_scale is not None:
+            raise ConfigError("--compute-scale", compute_scale,
+                              "no --randomised (set [experiment] compute_scale in the config)")
         if scheduler is not None:
             if randomised is not None:
                 raise ConfigError("--scheduler", scheduler, "no --randomised (local runs only)")
@@ -360,6 +367,8 @@ def experiment(
             return
         walk_s = plain_walk or (20.0 if quick else world.timing.plain_walk_s)
         timing = replace(world.timing, plain_walk_s=walk_s)
+        if compute_scale is not None:
+            timing = replace(timing, compute=replace(timing.compute, scale=compute_scale))
         protocols = [Protocol(legs=leg_names, trials=trials or (1 if quick else 3),
                               conditions=names(conditions) or CONDITIONS,
                               jobs=jobs or os.cpu_count() or 1,

@@ -125,6 +125,19 @@ class CycleTracker:
         sup = self.in_contact.copy()  # supporting: in contact _SETTLE samples either side
         for k in range(1, _SETTLE + 1):
             sup &= np.roll(self.in_contact, k, axis=0) & np.roll(self.in_contact, -k, axis=0)
+        # unloading: where more feet support than the fewest that ever do (a tripod's double
+        # support), the surplus feet that lift off soonest hand their load over and may
+        # slide a little while they do; they are not judged
+        n = len(sup)
+        self._until_lift = np.full(sup.shape, n, dtype=np.int64)  # (n, L); n: in swing
+        for leg in range(model.n_legs):
+            c = self.in_contact[:, leg]
+            if not c.all():
+                for i in np.flatnonzero(c):
+                    self._until_lift[i, leg] = int(np.argmax(~np.roll(c, -i)))
+        self._fewest = max(int(sup.sum(axis=1).min()) if n else 0, min(3, model.n_legs))
+        for i in range(n):
+            sup[i] = self._without_surplus(i, sup[i])
         self._supporting = sup
         self._none = np.zeros(model.n_legs, dtype=bool)
         # landing: the second half of each swing (a sagging robot's feet land early)
@@ -140,6 +153,8 @@ class CycleTracker:
         n_legs = model.n_legs
         self._ref = np.zeros((n_legs, n_legs))  # pair distances when both went down [m]
         self._since = np.zeros((n_legs, n_legs), dtype=np.int64)  # samples both down
+        self._judged = np.zeros((n_legs, n_legs), dtype=bool)  # referenced at a touchdown
+        self._started = False  # some foot was down since the last reset
         self._times = np.zeros(self.rate_samples)  # ring buffers of the rate fit
         self._changes = np.zeros((self.rate_samples, n_legs, n_legs))
         self._was_down = np.zeros(n_legs, dtype=bool)
@@ -161,6 +176,8 @@ class CycleTracker:
         self._agree = 0  # samples in a row advancing at the cycle's pace, while acquiring
         self._steady = False
         self._since[:] = 0
+        self._judged[:] = False
+        self._started = False
         self._was_down[:] = False
         self.armed = False
 
@@ -186,11 +203,13 @@ class CycleTracker:
         """Track one joint sample ``q`` (nq,) [rad] taken at ``t`` [s]."""
         tips = self.model.tips_single(q)  # (L, 3) in B
         idx = self._phase(t, q)
+        self._started = self._started and self._locked  # a new lock starts afresh
         # no foot is judged before the phase is locked, or while the gait engine blends
         # back (it drags the feet it moves)
         down = self._supporting[idx] if self._locked and t >= self._t_start else self._none
-        if down.any() and self._landing[idx].any():
-            down = down | self._landed(tips, down, self._landing[idx])
+        if down.any() and self._landing[idx].any():  # early landings hand over the load
+            down = self._without_surplus(idx, down | self._landed(tips, down,
+                                                                  self._landing[idx]))
         # the pairs: distances now, remembered when the later foot of each went down
         dist = np.sqrt(((tips[:, None, :] - tips[None, :, :]) ** 2).sum(axis=2))  # (L, L)
         both = down[:, None] & down[None, :]
@@ -200,8 +219,13 @@ class CycleTracker:
         self._was_down = down
         new = both & (self._since == 0)
         self._ref[new] = dist[new]
+        # a pair first seen down together at the lock (or at a resume) was not referenced
+        # at a touchdown: the load on its feet has changed since, and it is judged only
+        # from the next touchdown of either foot on
+        self._judged[new] = self._started
+        self._started = self._started or bool(down.any())
         self._since = np.where(both, self._since + 1, 0)
-        change = np.where(both, dist - self._ref, 0.0)  # (L, L), 0 on the diagonal
+        change = np.where(both & self._judged, dist - self._ref, 0.0)  # (L, L)
         slot = self._count % self.rate_samples
         self._times[slot] = t
         self._changes[slot] = change
@@ -258,6 +282,17 @@ class CycleTracker:
         self._steady = self._locked and abs(miss) <= _NUDGE
         self._last = round(self._estimate) % n
         return self._last
+
+    def _without_surplus(self, idx: int, down: np.ndarray) -> np.ndarray:
+        """``down`` (L,) without its surplus over the fewest supporting feet: the feet that
+        lift off soonest after cycle sample ``idx``."""
+        surplus = int(down.sum()) - self._fewest
+        if surplus <= 0:
+            return down
+        feet = np.flatnonzero(down)
+        out = down.copy()
+        out[feet[np.argsort(self._until_lift[idx, feet], kind="stable")[:surplus]]] = False
+        return out
 
     def _wrap(self, d: float) -> float:
         """A signed difference of samples across the cycle's wrap, in [-n/2, n/2)."""

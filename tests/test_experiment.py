@@ -4,6 +4,7 @@ their own, and short closed-loop runs asserted on what the simulator measured.""
 from __future__ import annotations
 
 import csv
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -411,9 +412,12 @@ def test_cli_experiment_writes_tables_csv_and_figures(tmp_path: Path, default_to
     result = CliRunner().invoke(app, [
         "experiment", str(default_toml_path), "--artefact", str(small_artefact),
         "--out", str(out), "--legs", "rr", "--conditions", "none,both", "--quick",
-        "--jobs", "2"])
+        "--jobs", "2", "--plain-walk", "5", "--compute-scale", "2"])
     assert result.exit_code == 0, result.output
     assert "runs in" in result.output
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert s["timing"]["compute"]["scale"] == 2.0
+    assert abs(s["plain_walk_s"]["both"] - 5.0) < 0.1 and "targets" in s
     with (out / "runs.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     assert {(r["leg"], r["condition"]) for r in rows} == {("rr", "none"), ("rr", "both")}
@@ -452,10 +456,11 @@ def test_both_with_pid_levels_while_walking_and_hands_over_on_detection(setup: S
 
 
 def _cond(**kw: float) -> dict[str, float]:
-    base = dict(ratio_roll=1.0, ratio_pitch=1.0, topples=0, unrecovered=0, t_rec_s=math.nan,
-                tilt_at_resume_deg=math.nan, executed_per_recovery=math.nan,
-                detect_travel_mm=math.nan, sigma_roll_deg=1.0, sigma_pitch_deg=1.0,
-                peak_roll_deg=2.0, peak_pitch_deg=2.0, rms_tilt_deg=1.5)
+    base = {"ratio_roll": 1.0, "ratio_pitch": 1.0, "topples": 0, "unrecovered": 0,
+            "t_rec_s": math.nan, "tilt_at_resume_deg": math.nan,
+            "executed_per_recovery": math.nan, "detect_travel_mm": math.nan,
+            "sigma_roll_deg": 1.0, "sigma_pitch_deg": 1.0, "peak_roll_deg": 2.0,
+            "peak_pitch_deg": 2.0, "rms_tilt_deg": 1.5}
     return {**base, **kw}
 
 

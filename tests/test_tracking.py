@@ -204,6 +204,26 @@ def test_a_foot_landing_early_on_the_support_plane_is_down(cache: StableCache) -
     assert n and tr.land_tol > 0
 
 
+def test_the_feet_handing_over_their_load_are_not_judged(cache: StableCache) -> None:
+    """In double support the feet that lift off soonest are not judged (an unloading foot
+    may slide a little on a slope); the landing ones are, and a slide of one is flagged."""
+    tr = tracker(cache)
+    contact = tr.in_contact
+    fewest = int(tr._supporting.sum(axis=1).min())
+    assert (tr._supporting.sum(axis=1) == fewest).all()  # never more than the fewest
+    double = np.flatnonzero(contact.sum(axis=1) > fewest)
+    assert len(double)  # the tripod gait has double support
+    i = int(double[len(double) // 2])
+    judged = tr._supporting[i]
+    leaving = contact[i] & ~judged
+    assert leaving.any() and judged.any()
+    # the unjudged feet are the ones that lift off first
+    assert tr._until_lift[i, leaving].max() <= tr._until_lift[i, judged].min()
+    # an early landing adds a foot: the soonest to lift gives way for it
+    down = tr._without_surplus(i, judged | leaving)
+    assert (down == judged).all()
+
+
 def test_lift_off_follows_the_cycles_contact_pattern(cache: StableCache) -> None:
     tr = tracker(cache)
     z = cache.model.tips_in_body(cache.cycle_q)[..., 2]  # (n, L), reference from FK

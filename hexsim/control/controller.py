@@ -67,10 +67,10 @@ class ComputeModel:
 
     kind: str = "work"
     scale: float = 1.0
-    joint_call: float = 80e-6
-    imu_call: float = 20e-6
-    attempt: float = 1e-3
-    per_state: float = 5e-6
+    joint_call: float = 500e-6
+    imu_call: float = 115e-6
+    attempt: float = 3.2e-3
+    per_state: float = 18e-6
 
     def __post_init__(self) -> None:
         if self.kind not in COMPUTE_MODELS:

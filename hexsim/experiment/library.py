@@ -44,6 +44,13 @@ def library_markdown(results: Sequence[ExperimentResult]) -> str:
                 f"{_f(v['executed_per_recovery'], '', 2)} / "
                 f"{_f(v['attempts_per_recovery'], '', 2)} | {_f(v['tilt_at_resume_deg'])} | "
                 f"{_f(v['detect_travel_mm'], ' mm', 0)} | {'-' if fd is None else fd} |")
+    lines += ["", "Targets of the efficacy issue (docs/results.md) per scenario:", "",
+              "| scenario | met | missed |", "| --- | ---: | --- |"]
+    for result in results:
+        t = summary(result)["targets"]
+        missed = [k.replace("_", " ") for k, ok in t.items() if not ok]
+        lines.append(f"| {result.protocol.scenario.name} | {len(t) - len(missed)}/{len(t)} "
+                     f"| {', '.join(missed) or '-'} |")
     return "\n".join(lines) + "\n"
 
 
