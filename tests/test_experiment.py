@@ -455,6 +455,32 @@ def test_both_with_pid_levels_while_walking_and_hands_over_on_detection(setup: S
     loop.close()
 
 
+def test_with_the_stabiliser_the_pid_levels_about_its_ground_estimate(setup: Setup) -> None:
+    """On a slope (the IMU reads 5 deg of roll standing) the PID alone poses the body level
+    to gravity; with hexrun it levels about hexrun's ground, which is the slope here."""
+    from hexsim.world.sensors import JointSample
+
+    gait = setup.gait
+    tilt = math.radians(5.0)
+    quat = np.array((math.cos(tilt / 2), math.sin(tilt / 2), 0.0, 0.0))
+    posing = {}
+    for condition in ("pid", "both+pid"):
+        loop = Controller(setup.robot, setup.cache, setup.config.runtime, condition, 1000,
+                          pid=setup.pid, compute=ComputeModel(), q_stand=gait.q(0.0))
+        loop.executor = GaitExecutor(gait, ExecutorConfig(), phase=0.0, t0=0.0)
+        loop.apply_due(0.0, walking=True)
+        for k in range(30):
+            t = k * 0.01
+            loop.on_sample(ImuSample(t, t, quat, tilt, 0.0, np.zeros(3)))
+            loop.on_sample(JointSample(t, t, gait.q(0.0)))
+        posing[condition] = float(loop.pid.correction[0])  # type: ignore[union-attr]
+        if loop.stab is not None:
+            assert loop.stab.ground.known
+        loop.close()
+    assert posing["pid"] > math.radians(1.0)  # towards level: 0.3 s of 8/s integral
+    assert abs(posing["both+pid"]) < 0.1 * posing["pid"]
+
+
 def _cond(**kw: float) -> dict[str, float]:
     base = {"ratio_roll": 1.0, "ratio_pitch": 1.0, "topples": 0, "unrecovered": 0,
             "t_rec_s": math.nan, "tilt_at_resume_deg": math.nan,

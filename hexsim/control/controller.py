@@ -189,9 +189,18 @@ class Controller:
                 self._call(s.t_arrival, self.stab.on_imu, self.compute.imu_call, s.t, s.quat)
             if self.pid is not None and self._walking:
                 if self.executor is None or self.executor.mode is ExecutorMode.WALK:
-                    self.pid.on_imu(s.t, s.roll, s.pitch)
+                    self.pid.on_imu(s.t, *self._pid_error(s.roll, s.pitch))
                 else:  # hexstab has the robot: the PID starts afresh when the gait walks
                     self.pid.reset()
+
+    def _pid_error(self, roll: float, pitch: float) -> tuple[float, float]:
+        """The tilt the PID levels [rad]: about gravity alone (``pid``, as OpenSHC's IMU
+        posing), about hexrun's ground estimate together with the stabiliser
+        (``both+pid``): levelling to gravity on a slope would tilt the body out of M_constr,
+        whose tilt is about the ground, and hexrun would take the robot over at once."""
+        if self.stab is None or not self.stab.ground.known:
+            return roll, pitch
+        return self.stab.ground.about_ground(roll, pitch)
 
     def _monitor(self, t: float, q: np.ndarray, roll: float, pitch: float) -> None:
         """Track how much of M_constr (mode both) the measured state uses: the largest of
