@@ -481,6 +481,23 @@ def test_with_the_stabiliser_the_pid_levels_about_its_ground_estimate(setup: Set
     assert abs(posing["both+pid"]) < 0.1 * posing["pid"]
 
 
+def test_the_work_model_lifts_the_wall_time_cap(setup: Setup) -> None:
+    """Runs must not depend on the workstation's load: under the work model the planning
+    cap (wall time) is lifted, under the measured model it is the robot's."""
+    from hexsim.control.controller import SIM_PLAN_BUDGET
+
+    q0 = setup.gait.q(0.0)
+    work = Controller(setup.robot, setup.cache, setup.config.runtime, "both", 1000,
+                      pid=setup.pid, compute=ComputeModel(), q_stand=q0)
+    measured = Controller(setup.robot, setup.cache, setup.config.runtime, "both", 1000,
+                          pid=setup.pid, compute=ComputeModel(kind="measured"), q_stand=q0)
+    assert work.stab is not None and measured.stab is not None
+    assert work.stab.config.plan_budget == SIM_PLAN_BUDGET
+    assert measured.stab.config.plan_budget == setup.config.runtime.plan_budget
+    work.close()
+    measured.close()
+
+
 def _cond(**kw: float) -> dict[str, float]:
     base = {"ratio_roll": 1.0, "ratio_pitch": 1.0, "topples": 0, "unrecovered": 0,
             "t_rec_s": math.nan, "tilt_at_resume_deg": math.nan,

@@ -48,6 +48,11 @@ STABILISER_MODES = {"orientation": "orientation", "tips": "tips", "both": "both"
 STABILISER_CONDITIONS = tuple(STABILISER_MODES)
 PID_CONDITIONS = ("pid", "both+pid")
 """Conditions in which the levelling PID poses the body while the gait walks."""
+SIM_PLAN_BUDGET = 60.0
+"""[s] ``plan_budget_s`` of the simulated robot under the ``work`` compute model. The
+robot's cap is wall time, so on a busy workstation it fires now and then and the run
+depends on the load; lifted, an attempt is bounded by its fixed work (``plan_iterations``)
+and the simulated computer pays that work's modelled time."""
 
 
 COMPUTE_MODELS = ("work", "measured")
@@ -131,6 +136,8 @@ class Controller:
             if cache is None:
                 raise ConfigError("experiment.artefact", None,
                                   "a cache artefact for the stabiliser conditions")
+            if compute.kind == "work":  # the cap is wall time: it would follow the load
+                runtime = replace(runtime, plan_budget=SIM_PLAN_BUDGET)
             self.stab = Stabiliser(cache, replace(runtime, mode=STABILISER_MODES[condition],
                                                   seed=seed))
         if condition in PID_CONDITIONS:
