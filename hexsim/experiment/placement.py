@@ -36,7 +36,7 @@ HOLE_DEPTH_LIFTS = 0.75
 PUSH_SPEED = 1.0
 """The push's impulse, as the body's change of lateral speed [m/s] (impulse = mass x this):
 chosen on unstabilised runs so that a push tilts the body about as much as the plate does
-(peak 6.8 deg against 7.8 deg; bench/severity.py --events)."""
+(peak 7.1 deg against 8.2 deg; bench/severity.py --events)."""
 
 
 class RobotScale(NamedTuple):
