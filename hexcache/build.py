@@ -6,11 +6,12 @@ import contextlib
 import dataclasses
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -95,11 +96,22 @@ def interrupt_on_signals() -> Iterator[Interrupt]:
             [s for s, default in defaults.items() if signal.getsignal(s) is default])
     for signum in mine:
         signal.signal(signum, interrupt)
+    previous_hook = sys.unraisablehook
+
+    def quiet(args: Any) -> None:  # our KeyboardInterrupt inside a finaliser: no traceback
+        if isinstance(args.exc_value, KeyboardInterrupt) and interrupt.signum is not None:
+            return  # remembered: Interrupt.check raises it again
+        previous_hook(args)
+
+    if mine:
+        sys.unraisablehook = quiet
     try:
         yield interrupt
     finally:
         for signum in mine:
             signal.signal(signum, defaults[signum])
+        if mine:
+            sys.unraisablehook = previous_hook
 
 
 def build_cache(

@@ -333,3 +333,33 @@ def test_a_signal_at_any_moment_leaves_old_or_complete_new(sig: signal.Signals,
         outcomes[outcome] = outcomes.get(outcome, 0) + 1
     print(outcomes)
     assert outcomes.get("interrupted", 0) >= runs // 3, outcomes  # the signals hit the build
+
+
+def test_a_signal_inside_a_finaliser_prints_no_traceback() -> None:
+    """Python runs signal handlers between any two bytecodes, also in a weakref callback or
+    ``__del__``, where the handler's KeyboardInterrupt is "ignored" with a traceback on
+    stderr: inside the build's block it is kept quiet, remembered, and raised again at the
+    next check."""
+    code = textwrap.dedent('''
+        import gc, os, signal
+        from hexcache.build import interrupt_on_signals
+
+        class Finalised:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGINT)
+                for _ in range(10000):  # the handler runs here, inside the finaliser
+                    pass
+
+        with interrupt_on_signals() as interrupt:
+            Finalised()
+            gc.collect()
+            try:
+                interrupt.check()
+            except KeyboardInterrupt as exc:
+                print("raised again:", exc)
+        ''')
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+    assert done.stdout == "raised again: signal SIGINT\n"
