@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from hexrun.config_table import Problems, Table, read_toml, unknown_keys
+from hexrun.errors import ConfigError
 
 MODES = ("tips", "orientation", "both")
 CANDIDATE_ORDERS = ("paper", "central")
@@ -22,6 +23,7 @@ RESUME_PHASES = ("nearest", "step_out")
 RUNTIME_KEYS: dict[str, tuple[str, float]] = {
     "mode": ("mode", 1.0), "radius": ("radius_rad", 1.0), "k": ("k", 1.0),
     "list_length": ("list_length", 1.0), "plan_budget": ("plan_budget_s", 1.0),
+    "list_pool_scale": ("list_pool_scale", 1.0), "list_pool_leaves": ("list_pool_leaves", 1.0),
     "joint_speed": ("joint_speed_rad_s", 1.0), "path_tip_step": ("path_tip_step_mm", 1000.0),
     "joint_timeout": ("joint_timeout_s", 1.0), "imu_timeout": ("imu_timeout_s", 1.0),
     "seed": ("seed", 1.0), "straight_line_first": ("straight_line_first", 1.0),
@@ -58,6 +60,11 @@ class RuntimeConfig:
         radius: r, the joint-space radius of Algorithm 1's neighbourhood [rad].
         k: stable configurations drawn per set (Algorithm 1's randomSelect).
         list_length: sets kept in the list A (the newest); bounds memory.
+        list_pool_scale: the pools of P around each cycle sample reach this many times r
+            (> 1), so that Algorithm 1's query costs the same whatever the size of P; 0: no
+            pools, the KD-tree answers every query (:mod:`hexrun.phase_pools`).
+        list_pool_leaves: the most KD-tree leaves a pool holds (a bigger neighbourhood
+            keeps a uniform random subset of them).
         plan_budget: time budget of one RRT-Connect call [s].
         joint_speed: joint speed limit for executing recovery paths [rad/s].
         path_tip_step: largest tip displacement between consecutive path states [m].
@@ -110,6 +117,8 @@ class RuntimeConfig:
     radius: float = 0.15
     k: int = 5
     list_length: int = 50
+    list_pool_scale: float = 3.0
+    list_pool_leaves: int = 256
     plan_budget: float = 0.05
     joint_speed: float = 2.0
     path_tip_step: float = 0.003
@@ -148,6 +157,10 @@ def read_runtime(t: Table) -> RuntimeConfig | None:
         "radius": t.number("radius_rad", lo=0, lo_open=True, default=d.radius),
         "k": t.integer("k", lo=1, hi=10_000, default=d.k),
         "list_length": t.integer("list_length", lo=1, hi=1_000_000, default=d.list_length),
+        "list_pool_scale": t.number("list_pool_scale", lo=0, hi=100,
+                                    default=d.list_pool_scale),
+        "list_pool_leaves": t.integer("list_pool_leaves", lo=1, hi=10_000_000,
+                                      default=d.list_pool_leaves),
         "plan_budget": t.number("plan_budget_s", lo=0, lo_open=True, hi=60.0,
                                 default=d.plan_budget),
         "joint_speed": t.number("joint_speed_rad_s", lo=0, lo_open=True,
@@ -197,6 +210,9 @@ def read_runtime(t: Table) -> RuntimeConfig | None:
         "recovery_tilt_paths": t.integer("recovery_tilt_paths", lo=1, hi=10_000_000,
                                          default=d.recovery_tilt_paths),
     }
+    if values["list_pool_scale"] is not None and 0 < values["list_pool_scale"] <= 1:
+        t.fail(ConfigError(t.key("list_pool_scale"), values["list_pool_scale"],
+                           "0 (no pools) or a number > 1"))
     if t.failed:
         return None
     for name, (_, scale) in RUNTIME_KEYS.items():  # e.g. [mm] -> [m], [deg] -> [rad]

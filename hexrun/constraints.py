@@ -324,9 +324,10 @@ class ConstraintMap:
                          None)
 
     def contains_measured(self, q: np.ndarray, roll: float, pitch: float, *,
-                          inner: bool = False) -> bool:
+                          inner: bool = False, tips_in_body: np.ndarray | None = None) -> bool:
         """One configuration (nq,) with a measured orientation [rad]: inside M_constr
         (or M_stable with ``inner``) under the mode? The run-time detector's fast path.
+        ``tips_in_body``: q's foot tips (L, 3) in B [m], if already known.
 
         Non-finite angles or joints are never inside (NaN compares false throughout).
         """
@@ -342,7 +343,8 @@ class ConstraintMap:
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
         RT_scaled = np.array(((cp * hx, 0.0, -sp * hz), (sp * sr * hx, cr * hy, cp * sr * hz),
                               (sp * cr * hx, -sr * hy, cp * cr * hz)))
-        u = self.model.tips_single(q) @ RT_scaled
+        tips = self.model.tips_single(q) if tips_in_body is None else tips_in_body
+        u = tips @ RT_scaled
         u -= cs
         return bool(np.abs(u, out=u).max() <= 1.0)
 

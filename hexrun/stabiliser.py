@@ -27,6 +27,7 @@ from hexrun.decision import Decision as Decision
 from hexrun.decision import Kind as Kind
 from hexrun.events import EventLog
 from hexrun.ground import GroundPlane
+from hexrun.phase_pools import PhasePools
 from hexrun.recovery.deflection import compensated
 from hexrun.recovery.effort import RecoveryEffort
 from hexrun.recovery.ompl_planner import RecoveryPlanner
@@ -76,8 +77,11 @@ class Stabiliser:
         self.log = log or EventLog()
         self.cmap, self.points, self.index, self.notes = cloud
         self._rng = np.random.default_rng(cfg.seed)
+        self._pools = PhasePools(self.index, cache.cycle_q, cfg.radius, cfg.list_pool_scale,
+                                 cfg.list_pool_leaves, cfg.seed) \
+            if cfg.list_pool_scale > 0 and len(cache.cycle_q) else None
         self.stable_list = StableList(self.index, self.points, cfg.radius, cfg.k,
-                                      cfg.list_length, self._rng)
+                                      cfg.list_length, self._rng, self._pools)
         self._walk = CandidateWalk(self.stable_list, self.points, self.index, cache.model,
                                    self.cmap.constraints, cfg)
         self._check_step = cache.check_step
@@ -96,11 +100,13 @@ class Stabiliser:
                                   time_constant=cfg.ground_time_constant,
                                   rate_limit=cfg.ground_rate_limit, max_tilt=cfg.ground_tilt_max)
         self._track_slip: tuple[int, ...] = ()  # legs of a tracking slip on this joint sample
+        self._phase_index: int | None = None  # the tracker's cycle sample for this sample
         self._slip_legs: tuple[int, ...] = ()  # legs of the detection being recovered
         self._recent_slip: tuple[int, ...] = ()  # ... of the last recovery, until re-armed
         self._lower = np.asarray(cache.model.lower) - _JOINT_SLACK  # plausible readings
         self._upper = np.asarray(cache.model.upper) + _JOINT_SLACK
         self._q: np.ndarray | None = None
+        self._tips: np.ndarray | None = None  # the foot tips of _q in B [m]
         self._facets: np.ndarray | None = None  # (m, 3) resting facets' normals in B ...
         self._t_facets = -math.inf  # ... of the joint sample taken then [s]
         self._ground_support = SupportPredictor(cache.model.n_legs, self.cmap.support.contact_tol)
@@ -127,6 +133,7 @@ class Stabiliser:
             if reading.reason:
                 return self._fault(tf, f"joints: {reading.reason}")
             self._q, self._t_joints, self._new_joints = reading.value, tf, True  # type: ignore[assignment]
+            self._tips = self.cache.model.tips_single(reading.value)  # (L, 3) in B [m]
             self._track(tf, reading.value)  # type: ignore[arg-type]
             return self._tick(tf)
         except Exception as exc:  # never into the control loop
@@ -194,12 +201,12 @@ class Stabiliser:
         if self._mode is _Mode.WALKING and not self.ground.known:
             self._learn_ground(q)  # the first sample: the robot stands on the ground
         roll, pitch = self.ground.about_ground(*self._rp)  # B about L
-        inside = self.cmap.contains_measured(q, roll, pitch)
+        inside = self.cmap.contains_measured(q, roll, pitch, tips_in_body=self._tips)
         if self._mode is _Mode.WALKING:
             if inside and not self._track_slip:
                 self._learn_ground(q)
                 if self._new_joints:
-                    self.stable_list.populate(q)
+                    self.stable_list.populate(q, self._phase_index)
                     self._new_joints = False
                 return Decision(Kind.CONTINUE, t)
             self._detect(t, q, roll, pitch)
@@ -236,10 +243,12 @@ class Stabiliser:
     def _track(self, t: float, q: np.ndarray) -> None:
         """Run the cycle tracker on a new joint sample while walking (reset otherwise)."""
         self._track_slip = ()
+        self._phase_index = None
         if self._mode is not _Mode.WALKING:
             self._tracker.reset()
         elif self.config.track_detection and self.cmap.constraints.mode != "orientation":
-            verdict = self._tracker.update(t, q)
+            verdict = self._tracker.update(t, q, self._tips)
+            self._phase_index = verdict.phase_index
             self._track_slip = verdict.legs if verdict.slipping else ()
             if verdict.armed:  # back on the cycle: the last recovery is over
                 self._recent_slip = ()
@@ -370,7 +379,8 @@ class Stabiliser:
         self._mode = _Mode.WALKING
         self._walk.stop()
         self.stable_list = StableList(self.index, self.points, self.config.radius,
-                                      self.config.k, self.config.list_length, self._rng)
+                                      self.config.k, self.config.list_length, self._rng,
+                                      self._pools)
         self._walk.stable_list = self.stable_list
         self.ground.reset()
         self._facets = None

@@ -27,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hexrun.index import KDIndex
+from hexrun.phase_pools import PhasePools
 
 
 class Candidate(NamedTuple):
@@ -48,11 +49,14 @@ class StableList:
         points: (N, nq) the point cloud P [rad].
         radius: r [rad]. k: points drawn per set. max_sets: sets kept.
         rng: random generator for randomSelect.
+        pools: answer the radius query from the pools around the cycle when they cover
+            c_current (the KD-tree otherwise); None: the KD-tree always.
     """
 
     def __init__(self, index: KDIndex, points: np.ndarray, radius: float, k: int,
-                 max_sets: int, rng: np.random.Generator) -> None:
-        self._index, self._points = index, points
+                 max_sets: int, rng: np.random.Generator, pools: PhasePools | None = None
+                 ) -> None:
+        self._index, self._points, self.pools = index, points, pools
         self.radius, self.k, self.max_sets = float(radius), int(k), int(max_sets)
         self._rng = rng
         nq = points.shape[1]
@@ -65,9 +69,13 @@ class StableList:
     def __len__(self) -> int:
         return self._count
 
-    def populate(self, q_current: np.ndarray) -> int:
-        """One step of Algorithm 1 for c_current; returns how many points of P were drawn."""
-        near = self._index.query_radius(q_current, self.radius)  # P^i
+    def populate(self, q_current: np.ndarray, hint: int | None = None) -> int:
+        """One step of Algorithm 1 for c_current; returns how many points of P were drawn.
+        ``hint``: the cycle sample c_current is likely nearest (for the pools)."""
+        near = self.pools.query(q_current, self.radius, hint) if self.pools is not None \
+            else None
+        if near is None:
+            near = self._index.query_radius(q_current, self.radius)  # P^i
         if len(near) > self.k:  # randomSelect(P^i, k): the k smallest of uniform random keys
             near = near[np.argpartition(self._rng.random(len(near)), self.k - 1)[: self.k]]
         m = len(near)

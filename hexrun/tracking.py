@@ -132,9 +132,11 @@ class CycleTracker:
         self._until_lift = np.full(sup.shape, n, dtype=np.int64)  # (n, L); n: in swing
         for leg in range(model.n_legs):
             c = self.in_contact[:, leg]
-            if not c.all():
-                for i in np.flatnonzero(c):
-                    self._until_lift[i, leg] = int(np.argmax(~np.roll(c, -i)))
+            if not c.all():  # samples from each contact sample to the next lifted one
+                lifted = np.flatnonzero(~c)
+                ahead = np.concatenate([lifted, lifted + n])
+                on = np.flatnonzero(c)
+                self._until_lift[on, leg] = ahead[np.searchsorted(ahead, on)] - on
         self._fewest = max(int(sup.sum(axis=1).min()) if n else 0, min(3, model.n_legs))
         for i in range(n):
             sup[i] = self._without_surplus(i, sup[i])
@@ -157,6 +159,11 @@ class CycleTracker:
         self._started = False  # some foot was down since the last reset
         self._times = np.zeros(self.rate_samples)  # ring buffers of the rate fit
         self._changes = np.zeros((self.rate_samples, n_legs, n_legs))
+        self._diff = np.zeros((n_legs, n_legs, 3))  # scratch of update()
+        self._dist = np.zeros((n_legs, n_legs))
+        self._both = np.zeros((n_legs, n_legs), dtype=bool)
+        self._landed_none = np.zeros(n_legs, dtype=bool)
+        self._landed_none.setflags(write=False)
         self._was_down = np.zeros(n_legs, dtype=bool)
         self._touchdown_error = np.zeros((n_legs, 3))  # tip - cycle tip when put down [m]
         self.reset()
@@ -199,9 +206,11 @@ class CycleTracker:
         d = self._cycle_q - q
         return int(np.argmin(np.einsum("ij,ij->i", d, d)))
 
-    def update(self, t: float, q: np.ndarray) -> TrackVerdict:
-        """Track one joint sample ``q`` (nq,) [rad] taken at ``t`` [s]."""
-        tips = self.model.tips_single(q)  # (L, 3) in B
+    def update(self, t: float, q: np.ndarray, tips_in_body: np.ndarray | None = None
+               ) -> TrackVerdict:
+        """Track one joint sample ``q`` (nq,) [rad] taken at ``t`` [s] (its foot tips in B
+        (L, 3) [m], if already known)."""
+        tips = self.model.tips_single(q) if tips_in_body is None else tips_in_body
         idx = self._phase(t, q)
         self._started = self._started and self._locked  # a new lock starts afresh
         # no foot is judged before the phase is locked, or while the gait engine blends
@@ -211,27 +220,35 @@ class CycleTracker:
             down = self._without_surplus(idx, down | self._landed(tips, down,
                                                                   self._landing[idx]))
         # the pairs: distances now, remembered when the later foot of each went down
-        dist = np.sqrt(((tips[:, None, :] - tips[None, :, :]) ** 2).sum(axis=2))  # (L, L)
-        both = down[:, None] & down[None, :]
-        put_down = down & ~self._was_down
+        diff = np.subtract(tips[:, None, :], tips[None, :, :], out=self._diff)
+        np.multiply(diff, diff, out=diff)
+        dist = np.sqrt(np.add.reduce(diff, axis=2, out=self._dist), out=self._dist)  # (L, L)
+        both = np.logical_and(down[:, None], down[None, :], out=self._both)
+        put_down = down > self._was_down
         if put_down.any():
             self._touchdown_error[put_down] = (tips - self._cycle_tips[idx])[put_down]
         self._was_down = down
-        new = both & (self._since == 0)
-        self._ref[new] = dist[new]
-        # a pair first seen down together at the lock (or at a resume) was not referenced
-        # at a touchdown: the load on its feet has changed since, and it is judged only
-        # from the next touchdown of either foot on
-        self._judged[new] = self._started
+        since = self._since
+        new = np.logical_and(both, since == 0)
+        if new.any():
+            self._ref[new] = dist[new]
+            # a pair first seen down together at the lock (or at a resume) was not
+            # referenced at a touchdown: the load on its feet has changed since, and it is
+            # judged only from the next touchdown of either foot on
+            self._judged[new] = self._started
         self._started = self._started or bool(down.any())
-        self._since = np.where(both, self._since + 1, 0)
-        change = np.where(both & self._judged, dist - self._ref, 0.0)  # (L, L)
+        since += 1
+        since *= both  # samples both down, 0 when not
         slot = self._count % self.rate_samples
         self._times[slot] = t
-        self._changes[slot] = change
+        change = np.subtract(dist, self._ref, out=self._changes[slot])  # (L, L) [m]
+        np.copyto(change, 0.0, where=~np.logical_and(both, self._judged))
         self._count += 1
-        speed_pair = self._rate() if self._count >= self.rate_samples else np.zeros_like(dist)
-        speed_pair[self._since < self.rate_samples] = 0.0  # a pair down for the whole fit
+        if self._count >= self.rate_samples:
+            speed_pair = self._rate()
+            speed_pair[since < self.rate_samples] = 0.0  # a pair down for the whole fit
+        else:
+            speed_pair = np.zeros_like(dist)
         travel = np.abs(change).max(axis=1)
         speed = np.abs(speed_pair).max(axis=1)
         self._calm += int(self._steady)
@@ -241,7 +258,7 @@ class CycleTracker:
             self.armed = False
             self._calm = 0
         legs: tuple[int, ...] = ()
-        if float(travel.max()) > self.travel_limit or float(speed.max()) > self.speed_limit:
+        if travel.max() > self.travel_limit or speed.max() > self.speed_limit:
             drift = tips - self._cycle_tips[idx] - self._touchdown_error  # (L, 3) in B
             legs = self._blame(change, speed_pair, travel, speed,
                                np.sqrt((drift * drift).sum(axis=1)))  # rare: which legs
@@ -267,7 +284,6 @@ class CycleTracker:
         if self._locked:  # run on at the cycle's pace, nudged by the joints
             best = self.nearest(q, around=round(predicted))
             miss = self._wrap(best - predicted)
-            self.miss = miss
             self._estimate = (predicted + _PULL * min(max(miss, -_NUDGE), _NUDGE)) % n
             self._lost = self._lost + 1 if abs(miss) >= _WINDOW - 1 else 0
             if self._lost > _LOST:
@@ -302,18 +318,16 @@ class CycleTracker:
     def _landed(self, tips: np.ndarray, down: np.ndarray, landing: np.ndarray) -> np.ndarray:
         """(L,) the ``landing`` legs whose tips (L, 3) in B are within ``land_tol`` of the
         plane through the supporting (``down``) tips (all False without three of them)."""
-        out = np.zeros_like(down)
         p = tips[down]
         if len(p) < 3:
-            return out
-        centre = p.mean(axis=0)
+            return self._landed_none
+        centre = p.sum(axis=0) / len(p)  # as p.mean(axis=0)
         normal = np.linalg.svd(p - centre)[2][2]  # the support plane's normal in B
         if abs(normal[2]) < 0.5:  # a degenerate (edge-on) support: no plane
-            return out
+            return self._landed_none
         normal = normal if normal[2] > 0 else -normal
         height = (tips - centre) @ normal  # (L,) above the plane [m]
-        out[landing] = height[landing] < self.land_tol
-        return out
+        return landing & (height < self.land_tol)
 
     def _blame(self, change: np.ndarray, speed_pair: np.ndarray, travel: np.ndarray,
                speed: np.ndarray, drift: np.ndarray) -> tuple[int, ...]:
@@ -339,7 +353,7 @@ class CycleTracker:
 
     def _rate(self) -> np.ndarray:
         """(L, L) least-squares slope of each pair's distance change over the ring [m/s]."""
-        t = self._times - self._times.mean()
+        t = self._times - self._times.sum() / len(self._times)  # as np.mean
         den = float(t @ t)
         n_legs = self._changes.shape[1]
         if den <= 0.0:

@@ -14,7 +14,7 @@ import numpy as np
 
 from hexrun.index.build import build_arrays
 from hexrun.index.layout import KIND, check_arrays, check_attrs, check_structure
-from hexrun.index.search import RadiusSearch
+from hexrun.index.search import RadiusSearch, Region
 
 
 class KDIndex:
@@ -93,12 +93,20 @@ class KDIndex:
 
     # ------------------------------------------------------------------ queries
 
-    def query_radius(self, x: np.ndarray, r: float) -> np.ndarray:
+    def region(self, centre: np.ndarray, reach: float) -> Region:
+        """The leaves that hold every point of P within ``reach`` [rad] of ``centre`` (d,)
+        [rad], for :meth:`query_radius` around points near ``centre``."""
+        return self._search.region(centre, reach)
+
+    def query_radius(self, x: np.ndarray, r: float, region: Region | None = None
+                     ) -> np.ndarray:
         """Indices into P (int64, original order, ascending) of all p with ||p - x||_2 <= r.
 
         Args:
             x: query configuration (d,) [rad].
             r: radius [rad].
+            region: search only these leaves (:meth:`region`); the answer is the same when
+                the ball of radius r around x lies inside the region's ball.
 
         Returns an empty array for NaN or inf in x and for a negative, NaN or infinite r
         (bad values never raise into the control loop).
@@ -107,7 +115,7 @@ class KDIndex:
             HexstabError: x does not have shape (d,), or r is not a number.
         """
         try:
-            hits, final = self._hits(x, r)
+            hits, final = self._hits(x, r, region)
         except (FloatingPointError, RuntimeWarning):  # a caller's np.errstate or -W error
             return self._brute(np.asarray(x, dtype=np.float64), float(r))
         if final:

@@ -208,10 +208,10 @@ def check_structure(a: dict[str, np.ndarray], n: int, leaf_size: int, depth: int
                        "its children's boxes", file)
 
 
-def check_leaf_boxes(pts: np.ndarray, lo: np.ndarray, hi: np.ndarray, file: str) -> None:
-    """Every point inside its leaf's box; ``pts`` (m, L, d) pads with real points."""
-    pmin = pts.min(axis=0)  # (L, d)
-    pmax = pts.max(axis=0)
+def check_leaf_boxes(pmin: np.ndarray, pmax: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                     file: str) -> None:
+    """Every point inside its leaf's box, given each leaf's smallest and largest
+    coordinates ``pmin``, ``pmax`` (L, d) [rad]."""
     if not (np.isfinite(pmin).all() and np.isfinite(pmax).all()):
         raise IndexCorruptError("points contain NaN or inf", file=file,
                                 hdf5_path="/forest/points")

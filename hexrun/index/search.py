@@ -22,6 +22,7 @@ from hexrun.errors import HexstabError
 from hexrun.index.layout import check_leaf_boxes
 
 _U32 = 2.0**-24  # unit roundoff of float32
+_LOAD_CHUNK = 2048  # leaves per step when the query block is made at load
 _F64 = np.dtype(np.float64)
 _sqrt = math.sqrt
 EMPTY = np.zeros(0, dtype=np.int64)
@@ -66,9 +67,25 @@ class RadiusSearch:
         self._q = (d, rt.mu, rt.balls, rt.block, k_err, 1.01 * _U32 + 1e-15, rt.a_max,
                    rt.ball_scale, 1 + 2 * _gamma(d), fast)
 
-    def hits(self, x: np.ndarray, r: float) -> tuple[np.ndarray, bool]:
+    def region(self, centre: np.ndarray, reach: float) -> Region:
+        """The leaves whose balls meet the ball of radius ``reach`` [rad] around ``centre``
+        (d,) [rad]: every point of P within ``reach`` of ``centre`` lies in one of them."""
+        rt = self.rt
+        c = np.asarray(centre, dtype=np.float64) - rt.mu
+        diff = rt.balls[1:-1].T.astype(np.float64) - c  # (L, d) leaf centres - centre
+        dist = np.sqrt(np.einsum("ld,ld->l", diff, diff))
+        slack = 1e-9 * (1.0 + reach + float(np.sqrt(c @ c)) + rt.ball_scale)  # rounding
+        leaves = np.flatnonzero(dist <= reach + rt.radius + slack)
+        balls = np.ascontiguousarray(rt.balls[:, leaves])
+        for arr in (leaves, balls):
+            arr.setflags(write=False)
+        return Region(leaves, balls, int(rt.leaf_count[leaves].sum()))
+
+    def hits(self, x: np.ndarray, r: float, region: Region | None = None
+             ) -> tuple[np.ndarray, bool]:
         """The matching original indices, and whether they are final (sorted int64) rather
-        than the fast path's unsorted float32 (exact below 2**24)."""
+        than the fast path's unsorted float32 (exact below 2**24). With ``region``, only
+        its leaves are searched (exact when the r-ball of x lies inside the region's)."""
         d, mu, balls, block, k_err, k_e1, a_max, ball_scale, k_norm, fast = self._q
         try:
             if type(x) is not np.ndarray or x.dtype is not _F64:
@@ -95,7 +112,10 @@ class RadiusSearch:
         b = _sqrt(yy) * k_norm  # >= ||y||
         # 1. ball test of every leaf; it only prunes, so the margin is generous (>= 3x)
         margin = 1e-5 * (1.0 + (b + ball_scale + r) ** 2)
-        leaves = (np.dot(u[:d + 2], balls) >= half - margin).nonzero()[0]
+        if region is None:
+            leaves = (np.dot(u[:d + 2], balls) >= half - margin).nonzero()[0]
+        else:
+            leaves = region.leaves[(np.dot(u[:d + 2], region.balls) >= half - margin)]
         # 2. the points of those leaves: v = a.y - ||a||^2/2 = (||y||^2 - ||a - y||^2)/2
         rows = block.take(leaves, axis=0).reshape(-1, d + 2)  # (k*m, d+2)
         v = np.dot(rows, u[1:])
@@ -122,6 +142,14 @@ class RadiusSearch:
             return np.flatnonzero(np.sum((self._points - x) ** 2, axis=1) <= r * r)
 
 
+class Region(NamedTuple):
+    """A subset of the leaves (:meth:`RadiusSearch.region`)."""
+
+    leaves: np.ndarray  # (k,) int64 leaf numbers, ascending
+    balls: np.ndarray  # (d+2, k) float32 their columns of Runtime.balls
+    n_points: int  # points in those leaves
+
+
 class Runtime(NamedTuple):
     """Arrays derived at load for the query (not stored)."""
 
@@ -145,16 +173,19 @@ def runtime_arrays(points: np.ndarray, arrays: dict[str, np.ndarray], depth: int
     slot = np.arange(m, dtype=np.int64)
     valid = slot < size[:, None]  # (L, m)
     index = arrays["perm"][start[:, None] + np.where(valid, slot, 0)]  # (L, m)
-    # slot-major (m, L, d) so that reductions and the centring run over long rows; padding
-    # slots repeat the leaf's first point
-    pts = np.take(points, np.ascontiguousarray(index.T), axis=0)
-    check_leaf_boxes(pts, arrays["node_lo"][first:], arrays["node_hi"][first:], file)
+    # padding slots repeat the leaf's first point; leaves in chunks, so that no float64
+    # copy of the whole cloud is ever made
     mu = 0.5 * (arrays["node_lo"][0] + arrays["node_hi"][0])
-    flat = pts.reshape(m, n_leaves * d)
-    np.subtract(flat, np.tile(mu, n_leaves), out=flat)  # centred, still float64
     block = np.empty((n_leaves, m, d + 2), dtype=np.float32)
-    block[..., :d] = pts.transpose(1, 0, 2)  # one rounding of p - mu to float32
-    del pts, flat
+    pmin, pmax = np.empty((n_leaves, d)), np.empty((n_leaves, d))
+    for s in range(0, n_leaves, _LOAD_CHUNK):
+        e = min(s + _LOAD_CHUNK, n_leaves)
+        pts = np.take(points, index[s:e], axis=0)  # (k, m, d) float64
+        np.minimum.reduce(pts, axis=1, out=pmin[s:e])
+        np.maximum.reduce(pts, axis=1, out=pmax[s:e])
+        np.subtract(pts, mu, out=pts)
+        block[s:e, :, :d] = pts  # one rounding of p - mu to float32
+    check_leaf_boxes(pmin, pmax, arrays["node_lo"][first:], arrays["node_hi"][first:], file)
     a = block[..., :d]
     sq = np.einsum("lmd,lmd->lm", a, a)  # (L, m) ||a||^2, error <= gamma_d ||a||^2
     np.multiply(sq, -0.5, out=block[..., d])

@@ -1,0 +1,118 @@
+"""Algorithm 1's neighbourhood query at a cost that does not grow with the cloud P.
+
+For every sample c_i of the gait cycle the artefact was built around, a *pool* holds the
+KD-tree leaves that meet the ball of radius R around c_i (R = ``scale`` x r), found once,
+when the stabiliser starts. While the robot walks, c_current lies near its cycle: when its
+nearest cycle sample c_i is within R - r of it, every point within r of c_current lies in
+c_i's pool (triangle inequality), and the KD query searches only the pool's leaves, so the
+answer is the same. Farther from the cycle, the caller asks the whole KD-tree. A pool
+holds at most ``leaves`` leaves: a bigger neighbourhood (a denser cache) keeps a uniform
+random subset of them (seeded), so the tick's cost is bounded whatever the number of
+points, and the list is drawn from the points of that subset (docs/runtime.md, "The
+list's query").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hexrun.errors import ConfigError
+from hexrun.index import KDIndex
+
+_WINDOW = 24
+"""[samples] a query first looks for a covering cycle sample this far either side of the
+last one."""
+
+_ROUND = 1e-9
+"""[-] relative slack of the coverage test against rounding in the distances."""
+
+
+class PhasePools:
+    """Pools of P around each cycle sample (see the module docstring).
+
+    Args:
+        index: KD-tree over P. cycle_q: (n, nq) the gait cycle [rad].
+        radius: r [rad]. scale: R / r (> 1). leaves: most KD-tree leaves per pool (>= 1).
+        seed: seed of the subsets of oversized pools.
+    """
+
+    def __init__(self, index: KDIndex, cycle_q: np.ndarray, radius: float, scale: float,
+                 leaves: int, seed: int = 0) -> None:
+        if not (scale > 1 and leaves >= 1 and radius > 0):
+            raise ConfigError("runtime.list_pool_scale", (scale, leaves), "a scale > 1 and "
+                              "at least one leaf")
+        self._index = index
+        self._cycle = np.ascontiguousarray(cycle_q, dtype=np.float64)  # (n, nq)
+        self.radius = float(radius)
+        self.pool_radius = float(radius) * float(scale)  # R [rad]
+        # c_current within `reach` of c_i: its r-ball lies inside c_i's R-ball
+        self.reach = (self.pool_radius - self.radius) * (1.0 - _ROUND)  # [rad]
+        rng = np.random.default_rng(seed)
+        self._regions = []
+        self.subsampled = 0  # pools cut to `leaves`
+        for c in self._cycle:
+            region = index.region(c, self.pool_radius)
+            if len(region.leaves) > leaves:  # a uniform subset of the leaves
+                keep = np.sort(rng.permutation(len(region.leaves))[:leaves])
+                region = type(region)(region.leaves[keep],
+                                      np.ascontiguousarray(region.balls[:, keep]),
+                                      -1)
+                self.subsampled += 1
+            self._regions.append(region)
+        self._d2 = np.empty(len(self._cycle))  # scratch: squared distances to the cycle
+        self._cycle3 = np.concatenate([self._cycle] * 3)  # windows across the wrap
+        self._last = -1  # the cycle sample of the last query answered
+        self.answered = 0  # queries answered from a pool
+        self.missed = 0  # queries left to the whole KD-tree (too far from the cycle)
+
+    @property
+    def exact(self) -> bool:
+        """Every pool holds its whole neighbourhood: answers equal the KD query's."""
+        return self.subsampled == 0
+
+    def leaf_counts(self) -> np.ndarray:
+        """(n,) KD-tree leaves per pool."""
+        return np.array([len(g.leaves) for g in self._regions])
+
+    def query(self, x: np.ndarray, r: float, hint: int | None = None) -> np.ndarray | None:
+        """The indices (sorted int64) of the pool's points within ``r`` [rad] of ``x``
+        (nq,) [rad]; None when ``x`` is too far from the cycle for its pool to cover its
+        r-ball, or ``r`` exceeds the pools' r (the caller asks the whole KD-tree).
+        ``hint``: a cycle sample likely to cover ``x`` (the tracker's phase), tried first."""
+        if not r <= self.radius:
+            self.missed += 1
+            return None
+        i = -1
+        if hint is not None and 0 <= hint < len(self._cycle):
+            d = self._cycle[hint] - x
+            if math.sqrt(float(d @ d)) <= self.reach:
+                i = self._last = int(hint)
+        if i < 0:
+            i = self._covering(x)
+        if i < 0:
+            self.missed += 1
+            return None
+        self.answered += 1
+        return self._index.query_radius(x, r, self._regions[i])
+
+    def _covering(self, x: np.ndarray) -> int:
+        """A cycle sample within ``reach`` of ``x``: the nearest within :data:`_WINDOW` of
+        the last one found, else the nearest of the whole cycle; -1 if that is too far."""
+        n = len(self._cycle)
+        if self._last >= 0 and n > 2 * _WINDOW + 1:
+            lo = self._last - _WINDOW
+            rows = self._cycle3[lo + n:lo + n + 2 * _WINDOW + 1] - x  # tripled: no wrap
+            d2 = np.einsum("ij,ij->i", rows, rows)
+            k = int(d2.argmin())
+            if math.sqrt(float(d2[k])) <= self.reach:
+                self._last = (lo + k) % n
+                return self._last
+        diff = self._cycle - x
+        d2 = np.einsum("ij,ij->i", diff, diff, out=self._d2)
+        i = int(d2.argmin())
+        if not math.sqrt(float(d2[i])) <= self.reach:  # NaN: not covered
+            return -1
+        self._last = i
+        return i
