@@ -244,6 +244,80 @@ def bench_recovery(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int = 24
     }
 
 
+# --------------------------------------------------------------------------- the whole call
+def tutorial_slip(cache: Any) -> Slip:
+    """docs/tutorial.md's slip: at cycle sample 0 the front-left foot 64 mm outwards (45 mm
+    forward and 45 mm left in B), the body level."""
+    q_pre = np.array(cache.cycle_q[0], dtype=float)
+    tips = cache.model.tips_in_body(q_pre)
+    tips[0] += (0.045, 0.045, 0.0)
+    return Slip(q_pre, cache.model.solve_ik(tips, q_pre), 0.0, 0.0, 0,
+                np.array([0.045, 0.045]))
+
+
+def bench_recover_call(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int = 200,
+                       seed: int = 0, max_calls: int = 20) -> dict[str, Any]:
+    """What the robot waits for: the stabiliser's calls from the slipped joint sample to the
+    ``recover`` decision (detection, the problem, planning, densifying and timing the path),
+    after one second of walking up to the slip, for the tutorial's slip and ``n_slips``
+    synthetic ones, with the straight segment on and off [ms]."""
+    from dataclasses import replace
+
+    from hexrun import Kind, Stabiliser, load, load_runtime_config
+
+    cache = load(artefact)
+    config = load_runtime_config(DEFAULT_CONFIG)
+    slips = [tutorial_slip(cache), *synthetic_slips(cache, n_slips, seed=seed)]
+    n, period = len(cache.cycle_q), cache.cycle_period
+    sample = {tuple(q): i for i, q in enumerate(cache.cycle_q)}
+    out: dict[str, Any] = {}
+    for name, straight in (("straight segment first", True), ("RRT-Connect always", False)):
+        stab = Stabiliser(cache, replace(config, straight_line_first=straight))
+        waits, calls, kinds = [], [], Counter()
+        t_base = 0.0
+        for slip in slips:
+            stab.reset()
+            i_pre = sample[tuple(slip.q_pre)]
+            t_slip = t_base + period * (2 + i_pre / n)  # the cycle is at q_pre then
+            for k in range(35, 0, -1):  # one second of walking up to the slip
+                t = t_slip - k / 35
+                stab.on_imu(t - 0.001, (1.0, 0.0, 0.0, 0.0))
+                stab.on_joints(t, cache.cycle_q[round(t / period * n) % n])
+            stab.on_imu_roll_pitch(t_slip - 0.001, slip.roll, slip.pitch)
+            wait, t, c = 0.0, t_slip, 0
+            while c < max_calls:
+                c += 1
+                t0 = time.perf_counter()
+                d = stab.on_joints(t, slip.q)
+                wait += time.perf_counter() - t0
+                if d.kind is not Kind.HOLD:
+                    break
+                t += 1 / 35
+                stab.on_imu_roll_pitch(t - 0.001, slip.roll, slip.pitch)
+            kinds[d.kind.value] += 1
+            if d.kind is Kind.RECOVER:
+                waits.append(wait * 1e3)
+                calls.append(c)
+            t_base = t + period
+        stab.close()
+        out[name] = {"slips": len(slips), "decisions": dict(kinds),
+                     "median_ms": float(np.median(waits)), "p99_ms": _pct(waits, 99),
+                     "max_ms": float(np.max(waits)),
+                     "tutorial_slip_ms": waits[0] if kinds.get("recover") else None,
+                     "calls_to_recover_mean": float(np.mean(calls))}
+    return {"workload": {"slips": len(slips), "tutorial_slip": True, "synthetic_seed": seed},
+            "calls": out, "targets_ms": {"median": 2.0, "p99": 10.0}}
+
+
+def _print_recover_call(rc: dict[str, Any]) -> None:
+    print(f"the whole call to `recover` ({rc['workload']['slips']} slips, the tutorial's "
+          "first): targets median <= 2 ms, p99 <= 10 ms")
+    for name, r in rc["calls"].items():
+        print(f"  {name:24s} median {r['median_ms']:6.2f} ms, p99 {r['p99_ms']:6.2f} ms, max "
+              f"{r['max_ms']:6.2f} ms; tutorial slip {r['tutorial_slip_ms'] or float('nan'):.2f}"
+              f" ms; {r['decisions']}, {r['calls_to_recover_mean']:.2f} calls")
+
+
 # --------------------------------------------------------------------------- import / load
 _IMPORT = """
 import sys, time
@@ -396,10 +470,13 @@ def main(artefact: str | Path = DEFAULT_ARTEFACT) -> dict[str, Any]:
     t0 = time.perf_counter()
     sections: dict[str, Any] = {
         "stable_tick": bench_stable_tick(artefact),
+        "recover_call": bench_recover_call(artefact),
         "recovery": bench_recovery(artefact),
         "import_load_memory": bench_import_load_memory(artefact),
     }
     _print_tick(sections["stable_tick"])
+    print()
+    _print_recover_call(sections["recover_call"])
     print()
     _print_recovery(sections["recovery"])
     print()

@@ -31,8 +31,8 @@ def library_markdown(results: Sequence[ExperimentResult]) -> str:
              "| topples | t_rec | executed paths / planning calls | tilt at resume "
              "| detection travel | false detections |",
              "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for result in results:
-        s = summary(result)
+    summaries = [summary(result) for result in results]  # one each: summary() is not free
+    for result, s in zip(results, summaries, strict=True):
         name = result.protocol.scenario.name
         for c, v in s["conditions"].items():
             fd = s["false_detections"].get(c)
@@ -46,8 +46,8 @@ def library_markdown(results: Sequence[ExperimentResult]) -> str:
                 f"{_f(v['detect_travel_mm'], ' mm', 0)} | {'-' if fd is None else fd} |")
     lines += ["", "Targets of the efficacy issue (docs/results.md) per scenario:", "",
               "| scenario | met | missed |", "| --- | ---: | --- |"]
-    for result in results:
-        t = summary(result)["targets"]
+    for result, s in zip(results, summaries, strict=True):
+        t = s["targets"]
         missed = [k.replace("_", " ") for k, ok in t.items() if not ok]
         lines.append(f"| {result.protocol.scenario.name} | {len(t) - len(missed)}/{len(t)} "
                      f"| {', '.join(missed) or '-'} |")
