@@ -21,6 +21,10 @@ from hexrun.errors import ModelError
 PLANE_TOL = 1e-9
 """[m] slack of the "on or above the plane" and "inside the triangle" tests."""
 _EDGE_TOL = 1e-7  # [m] slack of the hull-edge test of the contact polygon
+_ROLLED = np.array([[1, 2, 0], [2, 0, 1]])  # a vector's components y z x and z x y
+_YZXY = (1, 2, 0, 1)  # components y z x y: the rolled y z x and z x y are slices
+_SIGN = np.array([-1.0, 1.0])
+_CHUNK = 256  # configurations per pass: keeps the triple table in cache
 
 
 class Support(NamedTuple):
@@ -77,7 +81,7 @@ def roll_pitch_from_normal(normal_in_body: np.ndarray) -> tuple[np.ndarray, np.n
     is left side up.
     """
     n = normal_in_body
-    pitch = -np.arcsin(np.clip(n[..., 0], -1.0, 1.0))
+    pitch = -np.arcsin(np.minimum(np.maximum(n[..., 0], -1.0), 1.0))
     roll = np.arctan2(n[..., 1], n[..., 2])
     return roll, pitch
 
@@ -117,6 +121,13 @@ class SupportPredictor:
     This code is the reference: hexcache's compiled kernel (``hexcache/validity/kernel.py``)
     reproduces it, and tests/test_validity_kernel.py fails when the two decide differently.
 
+    *Computation.* A call costs a fixed number of numpy calls whatever the batch (in passes
+    of at most 256 configurations): the points of a batch (tips, CoM, zero) are the columns
+    of one array, every distinct difference of two points is taken once, one ``take`` lays
+    out every vector of every triple as rows (component, vector) by columns (triple,
+    configuration), and each formula is then one ufunc call over all of them. The arithmetic
+    is that of the rule, operation by operation, so the results do not depend on the batch.
+
     Args:
         n_legs: number of legs L.
         contact_tol: tips this close to a facet's plane are its contacts [m].
@@ -135,6 +146,27 @@ class SupportPredictor:
         self._tri = np.array(list(combinations(range(n_legs), 3)))  # (T, 3)
         self._others = np.array([[k for k in range(n_legs) if k not in t] for t in self._tri])
         self._pairs = np.array(list(combinations(range(n_legs), 2)))  # (E, 2)
+        L, T = n_legs, len(self._tri)
+        self._not_own = ~(self._tri[:, :, None] == np.arange(L)).any(axis=1).T  # (L, T)
+        # The rows of the triple table (:meth:`_planes`), each one component of a vector of
+        # every triple: head point minus tail point (tips 0 .. L-1, the CoM L, zero L + 1).
+        a, b, c = self._tri.T
+        com, zero = np.full(T, L), np.full(T, L + 1)
+        # z (3, L + 3), by component: slots 0-3 receive the cross products lhs x rhs below:
+        # edge x (CoM - start) for the edges a->b, b->c, c->a, then rule 1's raw normal; slots
+        # 4 .. are CoM - p_a, p_a and the other tips. Their dot products with the raw normal
+        # are the determinants of 2 (ii), |N|^2, N . (c - p_a), N . p_a and the N . p_k of 2 (i).
+        slots = [(zero, zero)] * 4 + [(com, a), (a, zero)] + [(o, zero) for o in self._others.T]
+        lhs = [(b, a), (c, b), (a, c), (b, a)]  # lhs[0:3]: the edges, for their lengths
+        rhs = [(com, a), (com, b), (com, c), (c, a)]
+        rows = [(h, t, k) for k in range(3) for h, t in slots]
+        rows += [(h, t, k) for vectors in (lhs, rhs) for k in _YZXY for h, t in vectors]
+        self._triple_rows = _vector_rows(rows, L)
+        # the same for the contact polygon: each pair (a, b) sees every tip, the CoM and b
+        pa, pb = self._pairs.T
+        seen = [(p, pa) for p in np.broadcast_to(np.arange(L + 1)[:, None], (L + 1, len(pa)))]
+        rows = [(pb, pa, k) for k in (0, 1, 2, 1, 2, 0, 2, 0, 1)]  # x y z, y z x, z x y
+        self._pair_rows = _vector_rows(rows + [(h, t, k) for k in range(3) for h, t in seen], L)
 
     def predict(
         self, tips_in_body: np.ndarray, com_in_body: np.ndarray, *, with_margin: bool = False
@@ -148,122 +180,172 @@ class SupportPredictor:
         """
         tips = np.asarray(tips_in_body, dtype=float)
         com = np.asarray(com_in_body, dtype=float)
-        n = tips.shape[0]
-        # Structure of arrays: component planes (n, L) keep every operation a flat ufunc.
-        X, Y, Z = tips[..., 0], tips[..., 1], tips[..., 2]
-        cx, cy, cz = (com[:, k, None] for k in range(3))
-        a, b, c = self._tri[:, 0], self._tri[:, 1], self._tri[:, 2]
-        ax, ay, az = X[:, a], Y[:, a], Z[:, a]  # (n, T)
-        bx, by, bz = X[:, b], Y[:, b], Z[:, b]
-        qx, qy, qz = X[:, c], Y[:, c], Z[:, c]
-        ux, uy, uz = bx - ax, by - ay, bz - az
-        vx, vy, vz = qx - ax, qy - ay, qz - az
-        # raw normal N = u x v, oriented towards the CoM (the body side)
-        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-        wx, wy, wz = cx - ax, cy - ay, cz - az  # a -> CoM
-        side = nx * wx + ny * wy + nz * wz
-        sign = np.where(side >= 0.0, 1.0, -1.0)
-        nx, ny, nz = nx * sign, ny * sign, nz * sign
-        norm = np.sqrt(nx * nx + ny * ny + nz * nz)
-        offset = nx * ax + ny * ay + nz * az
-        # 2 (i): every other tip on or above the plane (tolerance scaled by |N|)
-        above = norm > 1e-12
-        for k in range(self._others.shape[1]):
-            o = self._others[:, k]
-            d_k = nx * X[:, o] + ny * Y[:, o] + nz * Z[:, o] - offset  # (n, T) times |N|
-            above &= d_k >= -PLANE_TOL * norm
-        # 2 (ii): CoM projection inside the triangle: det[N, edge, a->CoM] >= 0 for every
-        # edge (edges taken in the order a->b->c, whose orientation relative to N is `sign`)
-        inside = np.full(side.shape, np.inf)
-        for (px, py, pz), (ex, ey, ez) in (
-            ((ax, ay, az), (ux, uy, uz)),
-            ((bx, by, bz), (qx - bx, qy - by, qz - bz)),
-            ((qx, qy, qz), (ax - qx, ay - qy, az - qz)),
-        ):
-            hx, hy, hz = cx - px, cy - py, cz - pz
-            det = (nx * (ey * hz - ez * hy) + ny * (ez * hx - ex * hz)
-                   + nz * (ex * hy - ey * hx)) * sign
-            elen = np.sqrt(ex * ex + ey * ey + ez * ez)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                inside = np.minimum(inside, det / (norm * elen))  # signed distance [m]
-        inside = np.where(np.isfinite(inside), inside, -np.inf)
-        holds = above & (inside >= -PLANE_TOL)
-        # 6: the primary facet: a holding one, the least tilted; else the nearest to holding
-        with np.errstate(invalid="ignore", divide="ignore"):
-            tilt_cos = np.where(norm > 0, nz / norm, -1.0)
-        score = np.where(holds, 10.0 + tilt_cos, np.where(above, np.tanh(inside), -np.inf))
-        best = np.argmax(score, axis=1)
-        rows = np.arange(n)
-        rests = holds[rows, best]  # some resting facet exists
-        # 5: the facets of each configuration, in row order
-        if self.every_facet:
-            chosen = holds.copy()
-            chosen[rows[~rests], best[~rests]] = True
-        else:
-            chosen = np.zeros(holds.shape, dtype=bool)
-            chosen[rows, best] = True
-        f_row, f_tri = np.nonzero(chosen)
-        scale = norm[f_row, f_tri]
-        ok = scale > 1e-12
-        safe = np.where(ok, scale, 1.0)
-        f_normal = np.stack([nx[f_row, f_tri], ny[f_row, f_tri], nz[f_row, f_tri]],
-                            axis=-1) / safe[:, None]
-        f_normal[~ok] = (0.0, 0.0, 1.0)
-        f_height = -offset[f_row, f_tri] / safe
-        f_roll, f_pitch = roll_pitch_from_normal(f_normal)
-        starts = np.searchsorted(f_row, rows)  # every row has at least one facet
-        primary = starts + chosen.cumsum(axis=1)[rows, best] - 1  # best is among the chosen
-        nrm, height = f_normal[primary], f_height[primary]
-        dist = np.einsum("nlk,nk->nl", tips, nrm) + height[:, None]  # (n, L) tips above plane
-        contact = np.abs(dist) <= self.contact_tol
-        roll, pitch = f_roll[primary], f_pitch[primary]
-        need_margin = with_margin or self.min_margin > 0
-        if need_margin:
-            f_margin = self._facet_margins(tips, com, f_row, f_tri, f_normal, f_height,
-                                           inside[f_row, f_tri])
-            margin = np.minimum.reduceat(f_margin, starts)
-        else:
-            f_margin = np.full(f_row.shape, np.nan)
-            margin = np.full(n, np.nan)
-        stable = rests & (margin >= self.min_margin) if self.min_margin > 0 else rests
-        return Support(nrm, roll, pitch, height, contact, margin, stable, f_row, f_normal,
-                       f_roll, f_pitch, f_margin, primary)
+        n, L = tips.shape[0], self.n_legs
+        if n > _CHUNK:
+            return concat_supports([self.predict(tips[i:i + _CHUNK], com[i:i + _CHUNK],
+                                                 with_margin=with_margin)
+                                    for i in range(0, n, _CHUNK)])
+        # component, point (tips, CoM, zero), configuration
+        points = np.concatenate([tips.transpose(2, 1, 0), com.T[:, None], np.zeros((3, 1, n))],
+                                axis=1).reshape(3 * (L + 2), n)
+        return self._predict(points, with_margin)
 
-    def _facet_margins(self, tips: np.ndarray, com: np.ndarray, f_row: np.ndarray,
-                       f_tri: np.ndarray, f_normal: np.ndarray, f_height: np.ndarray,
-                       f_inside: np.ndarray) -> np.ndarray:
+    def _predict(self, points: np.ndarray, with_margin: bool) -> Support:
+        """:meth:`predict` of the points (3 (L + 2), n) (component, point, configuration)."""
+        L, T, n = self.n_legs, len(self._tri), points.shape[1]
+        plane, tilt_cos, inside, above, holds = self._planes(points)
+        rests = np.logical_or.reduce(holds.reshape(T, n), axis=0)  # a resting facet exists
+        all_rest = np.count_nonzero(rests) == n
+        # 5: the facets of each configuration (row f_row, triple f_tri), in row order, and
+        # 6: the primary one, best
+        if self.every_facet and all_rest:
+            f_row, f_tri = holds.reshape(T, n).T.nonzero()
+            best = f_tri if len(f_row) == n else self._primary(tilt_cos, inside, above, holds,
+                                                               all_rest)
+        else:
+            best = self._primary(tilt_cos, inside, above, holds, all_rest)
+            if not self.every_facet:
+                f_row, f_tri = np.arange(n), best
+            else:  # no resting facet: the nearest to holding
+                chosen = holds.reshape(T, n) | ((np.arange(T)[:, None] == best) & ~rests)
+                f_row, f_tri = chosen.T.nonzero()
+        one_each = len(f_row) == n  # one facet per configuration: the primary one
+        at = f_tri if n == 1 else f_tri * n + f_row  # the facets' columns of the triples
+        facet = plane.take(at, axis=1)  # (5, m): N, |N|, N . p_a
+        if all_rest:  # every facet rests: |N| > 1e-12
+            unit = facet / facet[3]
+        else:
+            ok = facet[3] > 1e-12
+            unit = facet / np.where(ok, facet[3], 1.0)
+            unit[0:3, ~ok] = np.array([[0.0], [0.0], [1.0]])
+        f_normal = unit[0:3].T  # (m, 3) unit ground normal in B
+        f_height = -unit[4]  # B's origin above the plane [m]
+        f_roll, f_pitch = roll_pitch_from_normal(f_normal)
+        # the tips near each facet's plane, (L, m) (the sum in the order numpy's einsum takes)
+        prod = points.reshape(3, L + 2, n)[:, :L].take(f_row, axis=2) * unit[0:3, None]
+        near = np.abs((prod[0] + prod[2]) + prod[1] + f_height) <= self.contact_tol
+        rows = np.arange(n)
+        starts = rows if one_each else f_row.searchsorted(rows)  # each row has a facet
+        if with_margin or self.min_margin > 0:
+            f_margin = self._facet_margins(points, inside.take(at), f_row, f_tri, unit, near)
+            margin = f_margin if one_each else np.minimum.reduceat(f_margin, starts)
+        else:
+            f_margin = margin = np.full(n, np.nan)
+            if not one_each:
+                f_margin = np.full(len(f_row), np.nan)
+        stable = rests
+        if self.min_margin > 0:
+            stable = margin >= self.min_margin if all_rest else rests & (margin >= self.min_margin)
+        if one_each:  # the per-configuration fields are the facets' own
+            return Support(f_normal, f_roll, f_pitch, f_height, near.T, margin, stable, f_row,
+                           f_normal, f_roll, f_pitch, f_margin, rows)
+        primary = (f_row * T + f_tri).searchsorted(rows * T + best)  # best is chosen
+        return Support(f_normal[primary], f_roll[primary], f_pitch[primary], f_height[primary],
+                       near.T[primary], margin, stable, f_row, f_normal, f_roll, f_pitch,
+                       f_margin, primary)
+
+    def _primary(self, tilt_cos: np.ndarray, inside: np.ndarray, above: np.ndarray,
+                 holds: np.ndarray, all_rest: bool) -> np.ndarray:
+        """Rule 6: each configuration's primary triple, (n,) (a resting one, the least
+        tilted; else the nearest to holding; ties to the first)."""
+        score = np.where(holds, tilt_cos + 10.0,
+                         -np.inf if all_rest else np.where(above, np.tanh(inside), -np.inf))
+        return score.reshape(len(self._tri), -1).argmax(axis=0)
+
+    def _planes(self, points: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Rules 1 and 2 for every triple, columns ``t n + i`` (triple t, configuration i):
+        the plane (5, T n) (N towards the CoM, |N|, N . p_a), ``N_z / |N|``, the distance of
+        2 (ii) [m] (-inf unless finite), whether 2 (i) holds and whether both do (T n,)."""
+        L, T, n = self.n_legs, len(self._tri), points.shape[1]
+        K = L + 3
+        table = _vectors(points, *self._triple_rows).reshape(-1, T * n)  # the rows of __init__
+        z = table[:3 * K].reshape(3, K, T * n)
+        lhs, rhs = table[3 * K:].reshape(2, 4, 4, T * n)  # components y z x y
+        np.subtract(lhs[0:3] * rhs[1:4], lhs[1:4] * rhs[0:3], out=z[:, 0:4])
+        prod = z * z[:, 3:4]
+        dot = prod[0] + prod[1] + prod[2]  # (L + 3, T n): each slot . raw normal
+        sign = _SIGN.take(dot[4] >= 0.0)  # 1: the raw normal points towards the CoM
+        plane = np.empty((5, T * n))
+        np.multiply(z[:, 3], sign, out=plane[0:3])
+        norm = np.sqrt(dot[3], out=plane[3])
+        offset = np.multiply(dot[5], sign, out=plane[4])
+        # 2 (i): every other tip on or above the plane (N . p_k - N . p_a, times |N|)
+        above = np.logical_and.reduce(dot[6:] * sign - offset >= norm * -PLANE_TOL, axis=0)
+        above &= norm > 1e-12
+        # 2 (ii): CoM projection inside the triangle: det[N, edge, start->CoM] over |N| |edge|
+        # [m] for every edge (N towards the CoM: the raw normal's determinant is the same)
+        sq = lhs[0:3, 0:3] * lhs[0:3, 0:3]  # the edges' y z x
+        denominator = norm * np.sqrt((sq[2] + sq[0]) + sq[1])
+        if np.count_nonzero(denominator) == denominator.size:  # then |N| > 0 too
+            ratio, tilt_cos = dot[0:3] / denominator, plane[2] / norm
+        else:
+            with np.errstate(invalid="ignore", divide="ignore"):  # degenerate triples: 0 / 0
+                ratio, tilt_cos = dot[0:3] / denominator, plane[2] / norm
+        inside = np.minimum(np.minimum(ratio[0], ratio[1]), ratio[2])
+        inside = np.where(np.isfinite(inside), inside, -np.inf)
+        return plane, tilt_cos, inside, above, above & (inside >= -PLANE_TOL)
+
+    def _facet_margins(self, points: np.ndarray, inside: np.ndarray, f_row: np.ndarray,
+                       f_tri: np.ndarray, unit: np.ndarray, near: np.ndarray) -> np.ndarray:
         """Rule 3 for every facet: the triangle's distance with three contacts, the contact
         hull's otherwise [m]."""
-        f_tips = tips[f_row]  # (m, L, 3)
-        dist = np.einsum("mlk,mk->ml", f_tips, f_normal) + f_height[:, None]
-        contact = np.abs(dist) <= self.contact_tol
-        contact[np.arange(len(f_row))[:, None], self._tri[f_tri]] = True  # its own vertices
-        margin = f_inside.copy()
-        more = np.flatnonzero(contact.sum(axis=1) > 3)
-        if more.size:
-            margin[more] = self._polygon_margin(f_tips[more], com[f_row[more]], f_normal[more],
-                                                contact[more])
-        return margin
+        extra = near & self._not_own[:, f_tri]  # (L, m) contacts besides the triple's own
+        if not np.count_nonzero(extra):
+            return inside
+        more = np.flatnonzero(np.logical_or.reduce(extra, axis=0))
+        inside[more] = self._polygon_margin(points.take(f_row[more], axis=1),
+                                            unit.take(more, axis=1)[_ROLLED],
+                                            near[:, more] | ~self._not_own[:, f_tri[more]])
+        return inside
 
-    def _polygon_margin(
-        self, tips: np.ndarray, com: np.ndarray, normal: np.ndarray, contact: np.ndarray
-    ) -> np.ndarray:
-        """Signed distance of the CoM projection to the edge of the contact polygon [m]."""
-        a, b = self._pairs[:, 0], self._pairs[:, 1]
-        e = tips[:, b] - tips[:, a]  # (n, E, 3)
-        perp = np.cross(normal[:, None, :], e)  # in-plane normal of each candidate edge
-        with np.errstate(invalid="ignore", divide="ignore"):
-            perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
-        rel = tips[:, None, :, :] - tips[:, a][:, :, None, :]  # (n, E, L, 3)
-        side = np.einsum("nek,nelk->nel", perp, rel)
-        side = np.where(contact[:, None, :], side, 0.0)
-        left = np.all(side >= -_EDGE_TOL, axis=-1)
-        right = np.all(side <= _EDGE_TOL, axis=-1)
-        is_edge = (left | right) & contact[:, a] & contact[:, b]
-        sgn = np.where(left, 1.0, -1.0)
-        d_com = sgn * np.einsum("nek,nek->ne", perp, com[:, None, :] - tips[:, a])
+    def _polygon_margin(self, points: np.ndarray, normal: np.ndarray, contact: np.ndarray
+                        ) -> np.ndarray:
+        """Signed distance of the CoM projection to the edge of the contact polygon [m]:
+        points (3 (L + 2), k) as in :meth:`predict`, unit normals (2, 3, k) (components
+        y z x and z x y), contacts (L, k)."""
+        L, E, k = self.n_legs, len(self._pairs), points.shape[1]
+        rows = _vectors(points, *self._pair_rows)  # the rows of __init__
+        edge = rows[0:9].reshape(3, 3, E, k)  # b - a, components x y z, y z x, z x y
+        rel = rows[9:].reshape(3, L + 1, E, k)  # every tip and the CoM, seen from a
+        perp = normal[0, :, None] * edge[2] - normal[1, :, None] * edge[1]  # normal x edge
+        sq = perp * perp  # perp: in-plane normal of each candidate edge, made unit
+        with np.errstate(invalid="ignore", divide="ignore"):  # a contact on the edge's line
+            perp /= np.sqrt(sq[0] + sq[1] + sq[2])
+        prod = perp[:, None] * rel
+        side = (prod[0] + prod[2]) + prod[1]  # (L + 1, E, k), in einsum's order
+        tip_side = np.where(contact[:, None], side[0:L], 0.0)
+        left = np.logical_and.reduce(tip_side >= -_EDGE_TOL, axis=0)  # (E, k)
+        right = np.logical_and.reduce(tip_side <= _EDGE_TOL, axis=0)
+        is_edge = (left | right) & contact[self._pairs[:, 0]] & contact[self._pairs[:, 1]]
+        d_com = np.where(left, side[L], -side[L])
         d_com = np.where(left & right, -np.abs(d_com), d_com)  # collinear contacts: a line
         d_com = np.where(is_edge & np.isfinite(d_com), d_com, np.inf)
-        margin = d_com.min(axis=1)
+        margin = np.minimum.reduce(d_com, axis=0)
         return np.where(np.isfinite(margin), margin, -np.inf)
 
+
+
+def _vector_rows(rows: list[tuple[np.ndarray, np.ndarray, int]], n_legs: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (head point, tail point, component) of a vector table, the points (...) arrays
+    of one shape (a tip, the CoM n_legs, zero n_legs + 1): the distinct (head, tail) rows of
+    :meth:`SupportPredictor.predict`'s ``points`` (2, D), and where each table row is among
+    them (R, ...)."""
+    p = n_legs + 2
+    keys = np.array([[k * p + h, k * p + t] for h, t, k in rows])  # (R, 2, ...)
+    flat = keys[:, 0] * 3 * p + keys[:, 1]
+    distinct, where = np.unique(flat, return_inverse=True)
+    return np.stack([distinct // (3 * p), distinct % (3 * p)]), where.reshape(flat.shape)
+
+
+def _vectors(points: np.ndarray, distinct: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """The table (R, ..., n) of :func:`_vector_rows`: each distinct difference once, then
+    gathered."""
+    ends = _rows(points, distinct)
+    return _rows(ends[0] - ends[1], where)
+
+def _rows(points: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``points.take(rows, axis=0)`` (the same values; a flat take for one configuration,
+    which costs a third)."""
+    return points[:, 0].take(rows)[..., None] if points.shape[1] == 1 else points.take(rows, 0)
