@@ -193,23 +193,29 @@ class SupportPredictor:
     def _predict(self, points: np.ndarray, with_margin: bool) -> Support:
         """:meth:`predict` of the points (3 (L + 2), n) (component, point, configuration)."""
         L, T, n = self.n_legs, len(self._tri), points.shape[1]
-        plane, tilt_cos, inside, above, holds = self._planes(points)
-        rests = np.logical_or.reduce(holds.reshape(T, n), axis=0)  # a resting facet exists
-        all_rest = np.count_nonzero(rests) == n
+        plane, inside, above, holds = self._planes(points)
+        if n == 1:
+            all_rest = np.count_nonzero(holds) > 0
+            rests = np.array([all_rest])
+        else:
+            rests = np.logical_or.reduce(holds.reshape(T, n), axis=0)  # a resting facet exists
+            all_rest = np.count_nonzero(rests) == n
+        if not all_rest:  # 2 (ii)'s distance is -inf unless finite (it is where a triple holds)
+            inside = np.where(np.isfinite(inside), inside, -np.inf)
         # 5: the facets of each configuration (row f_row, triple f_tri), in row order, and
         # 6: the primary one, best
         if self.every_facet and all_rest:
             f_row, f_tri = holds.reshape(T, n).T.nonzero()
-            best = f_tri if len(f_row) == n else self._primary(tilt_cos, inside, above, holds,
+            best = f_tri if len(f_row) == n else self._primary(plane, inside, above, holds,
                                                                all_rest)
         else:
-            best = self._primary(tilt_cos, inside, above, holds, all_rest)
+            best = self._primary(plane, inside, above, holds, all_rest)
             if not self.every_facet:
                 f_row, f_tri = np.arange(n), best
             else:  # no resting facet: the nearest to holding
                 chosen = holds.reshape(T, n) | ((np.arange(T)[:, None] == best) & ~rests)
                 f_row, f_tri = chosen.T.nonzero()
-        one_each = len(f_row) == n  # one facet per configuration: the primary one
+        one_each = len(f_row) == n  # one facet per configuration (f_row: 0 .. n-1): the primary
         at = f_tri if n == 1 else f_tri * n + f_row  # the facets' columns of the triples
         facet = plane.take(at, axis=1)  # (5, m): N, |N|, N . p_a
         if all_rest:  # every facet rests: |N| > 1e-12
@@ -222,7 +228,8 @@ class SupportPredictor:
         f_height = -unit[4]  # B's origin above the plane [m]
         f_roll, f_pitch = roll_pitch_from_normal(f_normal)
         # the tips near each facet's plane, (L, m) (the sum in the order numpy's einsum takes)
-        prod = points.reshape(3, L + 2, n)[:, :L].take(f_row, axis=2) * unit[0:3, None]
+        tips = points.reshape(3, L + 2, n)[:, :L]
+        prod = (tips if one_each else tips.take(f_row, axis=2)) * unit[0:3, None]
         near = np.abs((prod[0] + prod[2]) + prod[1] + f_height) <= self.contact_tol
         rows = np.arange(n)
         starts = rows if one_each else f_row.searchsorted(rows)  # each row has a facet
@@ -244,24 +251,31 @@ class SupportPredictor:
                        near.T[primary], margin, stable, f_row, f_normal, f_roll, f_pitch,
                        f_margin, primary)
 
-    def _primary(self, tilt_cos: np.ndarray, inside: np.ndarray, above: np.ndarray,
+    def _primary(self, plane: np.ndarray, inside: np.ndarray, above: np.ndarray,
                  holds: np.ndarray, all_rest: bool) -> np.ndarray:
         """Rule 6: each configuration's primary triple, (n,) (a resting one, the least
         tilted; else the nearest to holding; ties to the first)."""
+        if np.count_nonzero(plane[3]) == plane.shape[1]:
+            tilt_cos = plane[2] / plane[3]  # N_z / |N|
+        else:
+            with np.errstate(invalid="ignore", divide="ignore"):  # degenerate (not holding)
+                tilt_cos = plane[2] / plane[3]
         score = np.where(holds, tilt_cos + 10.0,
                          -np.inf if all_rest else np.where(above, np.tanh(inside), -np.inf))
         return score.reshape(len(self._tri), -1).argmax(axis=0)
 
     def _planes(self, points: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Rules 1 and 2 for every triple, columns ``t n + i`` (triple t, configuration i):
-        the plane (5, T n) (N towards the CoM, |N|, N . p_a), ``N_z / |N|``, the distance of
-        2 (ii) [m] (-inf unless finite), whether 2 (i) holds and whether both do (T n,)."""
+        the plane (5, T n) (N towards the CoM, |N|, N . p_a), the distance of 2 (ii) [m] (T n,)
+        (finite where both hold, unless the coordinates overflow), whether 2 (i) holds and
+        whether both do (T n,)."""
         L, T, n = self.n_legs, len(self._tri), points.shape[1]
         K = L + 3
         table = _vectors(points, *self._triple_rows).reshape(-1, T * n)  # the rows of __init__
         z = table[:3 * K].reshape(3, K, T * n)
-        lhs, rhs = table[3 * K:].reshape(2, 4, 4, T * n)  # components y z x y
+        ops = table[3 * K:].reshape(2, 4, 4, T * n)  # lhs, rhs: components y z x y
+        lhs, rhs = ops[0], ops[1]
         np.subtract(lhs[0:3] * rhs[1:4], lhs[1:4] * rhs[0:3], out=z[:, 0:4])
         prod = z * z[:, 3:4]
         dot = prod[0] + prod[1] + prod[2]  # (L + 3, T n): each slot . raw normal
@@ -277,20 +291,19 @@ class SupportPredictor:
         # [m] for every edge (N towards the CoM: the raw normal's determinant is the same)
         sq = lhs[0:3, 0:3] * lhs[0:3, 0:3]  # the edges' y z x
         denominator = norm * np.sqrt((sq[2] + sq[0]) + sq[1])
-        if np.count_nonzero(denominator) == denominator.size:  # then |N| > 0 too
-            ratio, tilt_cos = dot[0:3] / denominator, plane[2] / norm
+        if np.count_nonzero(denominator) == denominator.size:
+            ratio = dot[0:3] / denominator
         else:
             with np.errstate(invalid="ignore", divide="ignore"):  # degenerate triples: 0 / 0
-                ratio, tilt_cos = dot[0:3] / denominator, plane[2] / norm
+                ratio = dot[0:3] / denominator
         inside = np.minimum(np.minimum(ratio[0], ratio[1]), ratio[2])
-        inside = np.where(np.isfinite(inside), inside, -np.inf)
-        return plane, tilt_cos, inside, above, above & (inside >= -PLANE_TOL)
+        return plane, inside, above, above & (inside >= -PLANE_TOL)
 
     def _facet_margins(self, points: np.ndarray, inside: np.ndarray, f_row: np.ndarray,
                        f_tri: np.ndarray, unit: np.ndarray, near: np.ndarray) -> np.ndarray:
         """Rule 3 for every facet: the triangle's distance with three contacts, the contact
         hull's otherwise [m]."""
-        extra = near & self._not_own[:, f_tri]  # (L, m) contacts besides the triple's own
+        extra = near & self._not_own.take(f_tri, axis=1)  # (L, m) contacts besides the own
         if not np.count_nonzero(extra):
             return inside
         more = np.flatnonzero(np.logical_or.reduce(extra, axis=0))
@@ -310,8 +323,12 @@ class SupportPredictor:
         rel = rows[9:].reshape(3, L + 1, E, k)  # every tip and the CoM, seen from a
         perp = normal[0, :, None] * edge[2] - normal[1, :, None] * edge[1]  # normal x edge
         sq = perp * perp  # perp: in-plane normal of each candidate edge, made unit
-        with np.errstate(invalid="ignore", divide="ignore"):  # a contact on the edge's line
-            perp /= np.sqrt(sq[0] + sq[1] + sq[2])
+        length = np.sqrt(sq[0] + sq[1] + sq[2])
+        if np.count_nonzero(length) == length.size:
+            perp /= length
+        else:
+            with np.errstate(invalid="ignore", divide="ignore"):  # two contacts in one point
+                perp /= length
         prod = perp[:, None] * rel
         side = (prod[0] + prod[2]) + prod[1]  # (L + 1, E, k), in einsum's order
         tip_side = np.where(contact[:, None], side[0:L], 0.0)

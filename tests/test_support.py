@@ -327,6 +327,28 @@ def test_random_batch_equals_single(
         assert one.primary[0] == s.primary[k] - np.flatnonzero(mine)[0]
 
 
+@pytest.mark.parametrize("min_margin", [0.0, 0.02])
+def test_random_batches_of_any_split_give_the_same_bits(
+    random_support: tuple[np.ndarray, np.ndarray, Support], robot: Robot, min_margin: float,
+) -> None:
+    """The prediction of a configuration does not depend on its batch: passes of several
+    hundred, the one-facet and one-configuration shortcuts, the contact polygon's batch."""
+    tips, com, _ = random_support
+    sp = SupportPredictor(6, robot.cmap.support.contact_tol, min_margin)
+    whole = sp.predict(tips[:700], com[:700], with_margin=True)
+    parts = [sp.predict(tips[i:i + k], com[i:i + k], with_margin=True)
+             for i, k in zip(range(0, 700, 35), [1, 2, 3, 32] * 5, strict=True)]
+    picked = np.concatenate([np.arange(i, i + k) for i, k in
+                             zip(range(0, 700, 35), [1, 2, 3, 32] * 5, strict=True)])
+    rows = np.isin(whole.facet_row, picked)
+    for name in Support._fields:
+        got = np.concatenate([getattr(p, name) for p in parts])
+        if name in ("facet_row", "primary"):
+            continue
+        want = getattr(whole, name)[rows if name.startswith("facet_") else picked]
+        assert got.tobytes() == want.tobytes(), name
+
+
 def test_support_is_invariant_to_heading(predictor: SupportPredictor) -> None:
     """Yawing the whole tip set and CoM about B's z changes nothing but the normal's heading."""
     rng = np.random.default_rng(8)
