@@ -52,7 +52,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexrun.config import MODES
-from hexrun.constraints import ConstraintMap, TaskState, concat_states, predicted_state
+from hexrun.constraints import (
+    ConstraintMap,
+    TaskState,
+    concat_states,
+    predicted_state,
+    rotate_to_local,
+)
 from hexrun.errors import RecoveryError
 from hexrun.support import Support
 
@@ -162,9 +168,8 @@ def build_recovery_problem(
     tips_in_body, sup = _predict_body(cmap, q[None])  # the model's prediction, once
     measured = np.array([float(roll_measured), float(pitch_measured)])
     offset = measured - _nearest_facet(sup, measured)
-    with np.errstate(invalid="ignore"):  # V(start), as violation_scalar computes it
-        v0 = float(_scalar(cmap, predicted_state(tips_in_body, sup, offset), mode, angle_scale,
-                           inner=False)[0])
+    with np.errstate(invalid="ignore", over="ignore"):  # V(start), as violation_scalar
+        v0 = float(_violation(cmap, tips_in_body, sup, offset, mode, angle_scale)[0])
     if not np.all(np.isfinite(q)):
         v0 = math.nan
     return RecoveryProblem(
@@ -212,25 +217,15 @@ def _predict_body(cmap: ConstraintMap, Q: np.ndarray) -> tuple[np.ndarray, Suppo
         return tips_in_body, cmap.support.predict(tips_in_body, com)
 
 
-def _scalar(cmap: ConstraintMap, state: TaskState, mode: str, angle_scale: float,
-            *, inner: bool) -> np.ndarray:
-    """V of a batch in ``mode``: tip distances plus ``angle_scale`` x angle excesses, each
-    the worst over the facets [m]."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        viol = cmap.constraints.violation(state, inner=inner).masked(mode)
-        return viol.tips.sum(axis=1) + angle_scale * viol.angles.sum(axis=1)
-
-
 def violation_scalar(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray
                      ) -> np.ndarray:
     """V(q) of a batch Q (n, nq) w.r.t. M_constr under the anchored orientation -> (n,) [m].
 
     NaN for non-finite configurations.
     """
-    state = anchored_state(cmap, Q, problem.orientation_offset)
-    with np.errstate(invalid="ignore"):
-        v = _scalar(cmap, state, problem.mode, problem.angle_scale, inner=False)
     Q = np.asarray(Q, dtype=np.float64).reshape(-1, problem.nq)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        v = _violation_and_support(cmap, problem, Q)[0]
     v[~np.all(np.isfinite(Q), axis=1)] = np.nan
     return v
 
@@ -238,17 +233,62 @@ def violation_scalar(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarra
 def validity(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray) -> np.ndarray:
     """The validity rule (module docstring) for a batch Q (n, nq) -> (n,) bool."""
     Q = np.asarray(Q, dtype=np.float64).reshape(-1, problem.nq)
-    with np.errstate(invalid="ignore"):
-        ok = np.all((problem.lower <= Q) & (problem.upper >= Q), axis=1)  # NaN -> False
-    if not np.any(ok):
+    ok = np.logical_and.reduce((problem.lower <= Q) & (problem.upper >= Q), axis=1)  # NaN: no
+    n_inside = np.count_nonzero(ok)
+    if not n_inside:
         return ok
-    state = anchored_state(cmap, Q, problem.orientation_offset)
-    with np.errstate(invalid="ignore"):
-        v = _scalar(cmap, state, problem.mode, problem.angle_scale, inner=False)
-        ok &= v <= problem.start_violation + VIOLATION_SLACK  # NaN -> False
+    if n_inside < len(ok):  # the others are invalid: evaluate a finite stand-in in their rows
+        Q = np.where(ok[:, None], Q, problem.lower)
+    v, stable = _violation_and_support(cmap, problem, Q)
+    ok &= v <= problem.start_violation + VIOLATION_SLACK  # NaN -> False
     if problem.start_supported:
-        ok &= state.support.stable
+        ok &= stable
     return ok
+
+
+def _violation_and_support(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """V [m] and ``support.stable`` (n,) of a batch Q (n, nq), without building the task
+    state (:func:`validity` passes finite configurations within the joint limits, which raise
+    no floating-point warning; :func:`violation_scalar` silences them)."""
+    if Q.shape[0] > _CHUNK:
+        parts = [_violation_and_support(cmap, problem, Q[i:i + _CHUNK])
+                 for i in range(0, Q.shape[0], _CHUNK)]
+        return np.concatenate([v for v, _ in parts]), np.concatenate([s for _, s in parts])
+    tips_in_body, com = cmap.model.tips_and_com(Q)
+    sup = cmap.support.predict(tips_in_body, com)
+    offset = problem.orientation_offset
+    if math.isfinite(offset[0]) and math.isfinite(offset[1]):
+        v = _violation(cmap, tips_in_body, sup, offset, problem.mode, problem.angle_scale)
+    else:  # a broken measurement: V is NaN
+        with np.errstate(invalid="ignore"):
+            v = _violation(cmap, tips_in_body, sup, offset, problem.mode, problem.angle_scale)
+    return v, sup.stable
+
+
+def _violation(cmap: ConstraintMap, tips_in_body: np.ndarray, sup: Support,
+               orientation_offset: np.ndarray, mode: str, angle_scale: float) -> np.ndarray:
+    """V (n,) [m] of a prediction (tips (n, L, 3) in B, its support) anchored by the offset
+    (2,) [rad]: the tip distances and angle excesses of :meth:`Constraints.violation` (outer
+    cuboids), masked by ``mode``, on every facet of :func:`~hexrun.constraints.predicted_state`,
+    with the same arithmetic (the same bits)."""
+    c = cmap.constraints
+    n = len(sup.stable)
+    starts = None if len(sup.facet_row) == n else np.searchsorted(sup.facet_row, np.arange(n))
+    angles = np.concatenate([sup.facet_roll, sup.facet_pitch]).reshape(2, -1) \
+        + orientation_offset[:, None]  # (2, m): roll, pitch on each facet [rad]
+    v = 0.0  # the tip distances' sum, then the angle excesses
+    if mode != "orientation":
+        local = rotate_to_local(tips_in_body[sup.facet_row], angles[0], angles[1])
+        excess = np.maximum(np.abs(local - c.centres_in_local) - c.outer_half, 0.0)
+        tips = np.sqrt(np.add.reduce(excess * excess, axis=-1))  # np.linalg.norm's formula
+        v = (tips if starts is None else np.maximum.reduceat(tips, starts)).sum(axis=1)
+    if mode != "tips":
+        excess = np.maximum(np.abs(angles) - np.array([[c.roll_limit], [c.pitch_limit]]), 0.0)
+        if starts is not None:
+            excess = np.maximum.reduceat(excess, starts, axis=1)
+        v = v + angle_scale * (excess[0] + excess[1])
+    return v
 
 
 def in_stable_anchored(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndarray
