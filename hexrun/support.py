@@ -303,13 +303,13 @@ class SupportPredictor:
                        f_tri: np.ndarray, unit: np.ndarray, near: np.ndarray) -> np.ndarray:
         """Rule 3 for every facet: the triangle's distance with three contacts, the contact
         hull's otherwise [m]."""
-        extra = near & self._not_own.take(f_tri, axis=1)  # (L, m) contacts besides the own
+        not_own = self._not_own.take(f_tri, axis=1)
+        extra = near & not_own  # (L, m) contacts besides the triple's own
         if not np.count_nonzero(extra):
             return inside
         more = np.flatnonzero(np.logical_or.reduce(extra, axis=0))
-        inside[more] = self._polygon_margin(points.take(f_row[more], axis=1),
-                                            unit.take(more, axis=1)[_ROLLED],
-                                            near[:, more] | ~self._not_own[:, f_tri[more]])
+        inside[more] = self._polygon_margin(points[:, f_row[more]], unit[_ROLLED[..., None], more],
+                                            (near | ~not_own)[:, more])
         return inside
 
     def _polygon_margin(self, points: np.ndarray, normal: np.ndarray, contact: np.ndarray
@@ -334,11 +334,12 @@ class SupportPredictor:
         tip_side = np.where(contact[:, None], side[0:L], 0.0)
         left = np.logical_and.reduce(tip_side >= -_EDGE_TOL, axis=0)  # (E, k)
         right = np.logical_and.reduce(tip_side <= _EDGE_TOL, axis=0)
-        is_edge = (left | right) & contact[self._pairs[:, 0]] & contact[self._pairs[:, 1]]
+        ends = contact[self._pairs.T]  # (2, E, k)
         d_com = np.where(left, side[L], -side[L])
-        d_com = np.where(left & right, -np.abs(d_com), d_com)  # collinear contacts: a line
-        d_com = np.where(is_edge & np.isfinite(d_com), d_com, np.inf)
-        margin = np.minimum.reduce(d_com, axis=0)
+        d_com = np.where(left & right, np.copysign(d_com, -1.0), d_com)  # collinear: a line
+        # the least over the hull's edges (a side is non-finite only where every edge's is)
+        margin = np.minimum.reduce(np.where((left | right) & ends[0] & ends[1], d_com, np.inf),
+                                   axis=0)
         return np.where(np.isfinite(margin), margin, -np.inf)
 
 
