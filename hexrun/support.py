@@ -23,7 +23,7 @@ PLANE_TOL = 1e-9
 _EDGE_TOL = 1e-7  # [m] slack of the hull-edge test of the contact polygon
 _ROLLED = np.array([[1, 2, 0], [2, 0, 1]])  # a vector's components y z x and z x y
 _YZXY = (1, 2, 0, 1)  # components y z x y: the rolled y z x and z x y are slices
-_SIGN = np.array([-1.0, 1.0])
+_SIGN = np.array([-1.0, 1.0])  # indexed by "N . (c - p_a) >= 0"
 _CHUNK = 256  # configurations per pass: keeps the triple table in cache
 
 
@@ -337,7 +337,8 @@ class SupportPredictor:
         ends = contact[self._pairs.T]  # (2, E, k)
         d_com = np.where(left, side[L], -side[L])
         d_com = np.where(left & right, np.copysign(d_com, -1.0), d_com)  # collinear: a line
-        # the least over the hull's edges (a side is non-finite only where every edge's is)
+        # the least over the hull's edges (without overflow, a side is non-finite only where
+        # every edge's is)
         margin = np.minimum.reduce(np.where((left | right) & ends[0] & ends[1], d_com, np.inf),
                                    axis=0)
         return np.where(np.isfinite(margin), margin, -np.inf)
@@ -362,6 +363,7 @@ def _vectors(points: np.ndarray, distinct: np.ndarray, where: np.ndarray) -> np.
     gathered."""
     ends = _rows(points, distinct)
     return _rows(ends[0] - ends[1], where)
+
 
 def _rows(points: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """``points.take(rows, axis=0)`` (the same values; a flat take for one configuration,
