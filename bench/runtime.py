@@ -1,8 +1,10 @@
 """Benchmark: the robot-side runtime -- recovery planning, import, artefact load and memory.
 
 Run: ``python bench/runtime.py [ARTEFACT]``. Prints tables and writes
-``bench/results/runtime.json``. Targets (issue): recovery success >= 99 % within 50 ms and a
-median plan time <= 5 ms; the paper reports 0.11 s on average for RRT-Connect on a Pandaboard.
+``bench/results/runtime.json``; ``python bench/runtime.py --load ARTEFACT`` measures only the
+import, load and memory of another artefact (e.g. a 10^6-point one) and adds it there.
+Targets (issue): recovery success >= 99 % within 50 ms and a median plan time <= 5 ms; the
+paper reports 0.11 s on average for RRT-Connect on a Pandaboard.
 
 Recovery workload: synthetic slips -- a gait-cycle configuration with one stance leg's tip
 displaced 20-80 mm along the ground in L (IK re-solved for that leg), the body orientation
@@ -488,5 +490,21 @@ def main(artefact: str | Path = DEFAULT_ARTEFACT) -> dict[str, Any]:
     return payload
 
 
+def main_load(artefact: str | Path) -> dict[str, Any]:
+    """Only the import, load and memory section, for another artefact (e.g. a 10^6-point
+    one), merged into ``runtime.json`` under ``import_load_memory_<points>``."""
+    from hexrun.artefact.reader import load
+
+    n = load(artefact).n_points
+    section = {**bench_import_load_memory(artefact), "artefact": str(artefact), "n_points": n}
+    _print_import(section)
+    path = write_json("runtime.json", {f"import_load_memory_{n}": section}, merge=True)
+    print(f"\nwrote {path}")
+    return section
+
+
 if __name__ == "__main__":
-    main(*sys.argv[1:2])
+    if sys.argv[1:2] == ["--load"] and len(sys.argv) == 3:
+        main_load(sys.argv[2])
+    else:
+        main(*sys.argv[1:2])

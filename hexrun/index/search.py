@@ -22,7 +22,7 @@ from hexrun.errors import HexstabError
 from hexrun.index.layout import check_leaf_boxes
 
 _U32 = 2.0**-24  # unit roundoff of float32
-_LOAD_CHUNK = 2048  # leaves per step when the query block is made at load
+_LOAD_CHUNK = 8192  # leaves per step when the query block is made at load
 _F64 = np.dtype(np.float64)
 _sqrt = math.sqrt
 EMPTY = np.zeros(0, dtype=np.int64)
