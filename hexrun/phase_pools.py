@@ -18,12 +18,10 @@ import math
 
 import numpy as np
 
+from hexrun.config_runtime import RuntimeConfig
+from hexrun.cycle_search import CycleSearch
 from hexrun.errors import ConfigError
 from hexrun.index import KDIndex
-
-_WINDOW = 24
-"""[samples] a query first looks for a covering cycle sample this far either side of the
-last one."""
 
 _ROUND = 1e-9
 """[-] relative slack of the coverage test against rounding in the distances."""
@@ -44,7 +42,7 @@ class PhasePools:
             raise ConfigError("runtime.list_pool_scale", (scale, leaves), "a scale > 1 and "
                               "at least one leaf")
         self._index = index
-        self._cycle = np.ascontiguousarray(cycle_q, dtype=np.float64)  # (n, nq)
+        self._search = CycleSearch(cycle_q)
         self.radius = float(radius)
         self.pool_radius = float(radius) * float(scale)  # R [rad]
         # c_current within `reach` of c_i: its r-ball lies inside c_i's R-ball
@@ -52,20 +50,25 @@ class PhasePools:
         rng = np.random.default_rng(seed)
         self._regions = []
         self.subsampled = 0  # pools cut to `leaves`
-        for c in self._cycle:
+        for c in self._search.cycle_q:
             region = index.region(c, self.pool_radius)
             if len(region.leaves) > leaves:  # a uniform subset of the leaves
-                keep = np.sort(rng.permutation(len(region.leaves))[:leaves])
-                region = type(region)(region.leaves[keep],
-                                      np.ascontiguousarray(region.balls[:, keep]),
-                                      -1)
+                region = region.subset(np.sort(rng.permutation(len(region.leaves))[:leaves]))
                 self.subsampled += 1
             self._regions.append(region)
-        self._d2 = np.empty(len(self._cycle))  # scratch: squared distances to the cycle
-        self._cycle3 = np.concatenate([self._cycle] * 3)  # windows across the wrap
         self._last = -1  # the cycle sample of the last query answered
         self.answered = 0  # queries answered from a pool
         self.missed = 0  # queries left to the whole KD-tree (too far from the cycle)
+
+    @classmethod
+    def configured(cls, index: KDIndex, cycle_q: np.ndarray, config: RuntimeConfig
+                   ) -> PhasePools | None:
+        """The pools a runtime config asks for (``list_pool_scale``, ``list_pool_leaves``,
+        ``radius``, ``seed``); None when it turns them off or there is no cycle."""
+        if not (config.list_pool_scale > 0 and len(cycle_q)):
+            return None
+        return cls(index, cycle_q, config.radius, config.list_pool_scale,
+                   config.list_pool_leaves, config.seed)
 
     @property
     def exact(self) -> bool:
@@ -85,10 +88,9 @@ class PhasePools:
             self.missed += 1
             return None
         i = -1
-        if hint is not None and 0 <= hint < len(self._cycle):
-            d = self._cycle[hint] - x
-            if math.sqrt(float(d @ d)) <= self.reach:
-                i = self._last = int(hint)
+        if hint is not None and 0 <= hint < self._search.n:
+            d = self._search.cycle_q[hint] - x
+            i = self._covered(int(hint), float(d @ d))
         if i < 0:
             i = self._covering(x)
         if i < 0:
@@ -98,21 +100,18 @@ class PhasePools:
         return self._index.query_radius(x, r, self._regions[i])
 
     def _covering(self, x: np.ndarray) -> int:
-        """A cycle sample within ``reach`` of ``x``: the nearest within :data:`_WINDOW` of
-        the last one found, else the nearest of the whole cycle; -1 if that is too far."""
-        n = len(self._cycle)
-        if self._last >= 0 and n > 2 * _WINDOW + 1:
-            lo = self._last - _WINDOW
-            rows = self._cycle3[lo + n:lo + n + 2 * _WINDOW + 1] - x  # tripled: no wrap
-            d2 = np.einsum("ij,ij->i", rows, rows)
-            k = int(d2.argmin())
-            if math.sqrt(float(d2[k])) <= self.reach:
-                self._last = (lo + k) % n
-                return self._last
-        diff = self._cycle - x
-        d2 = np.einsum("ij,ij->i", diff, diff, out=self._d2)
-        i = int(d2.argmin())
-        if not math.sqrt(float(d2[i])) <= self.reach:  # NaN: not covered
+        """A cycle sample within ``reach`` of ``x``: the nearest within a window around the
+        last one found, else the nearest of the whole cycle; -1 if that is too far."""
+        if self._last >= 0 and self._search.windowed:
+            i = self._covered(*self._search.window(x, self._last)[:2])
+            if i >= 0:
+                return i
+        return self._covered(*self._search.whole(x))
+
+    def _covered(self, sample: int, d2: float) -> int:
+        """``sample`` (remembered as the last one) if its squared distance ``d2`` [rad^2]
+        from the query is within ``reach``, else -1 (also for NaN)."""
+        if not math.sqrt(d2) <= self.reach:
             return -1
-        self._last = i
-        return i
+        self._last = sample
+        return sample

@@ -39,13 +39,7 @@ from hexrun.stable_list import StableList
 from hexrun.support import SupportPredictor
 from hexrun.tracking import CycleTracker, cycle_sample_dt
 
-
-class _Mode(enum.Enum):
-    WALKING = 1
-    RECOVERING = 2
-    EXECUTING = 3
-    SETTLING = 4
-    GAVE_UP = 5
+_Mode = enum.Enum("_Mode", "WALKING RECOVERING EXECUTING SETTLING GAVE_UP")
 
 
 _JOINT_SLACK = 0.05  # [rad] beyond the URDF limits a reading is implausible
@@ -77,11 +71,8 @@ class Stabiliser:
         self.log = log or EventLog()
         self.cmap, self.points, self.index, self.notes = cloud
         self._rng = np.random.default_rng(cfg.seed)
-        self._pools = PhasePools(self.index, cache.cycle_q, cfg.radius, cfg.list_pool_scale,
-                                 cfg.list_pool_leaves, cfg.seed) \
-            if cfg.list_pool_scale > 0 and len(cache.cycle_q) else None
-        self.stable_list = StableList(self.index, self.points, cfg.radius, cfg.k,
-                                      cfg.list_length, self._rng, self._pools)
+        self._pools = PhasePools.configured(self.index, cache.cycle_q, cfg)
+        self.stable_list = self._new_list()
         self._walk = CandidateWalk(self.stable_list, self.points, self.index, cache.model,
                                    self.cmap.constraints, cfg)
         self._check_step = cache.check_step
@@ -378,16 +369,18 @@ class Stabiliser:
         emptied, the ground learnt again from the next sample (the tilt then is the ground)."""
         self._mode = _Mode.WALKING
         self._walk.stop()
-        self.stable_list = StableList(self.index, self.points, self.config.radius,
-                                      self.config.k, self.config.list_length, self._rng,
-                                      self._pools)
-        self._walk.stable_list = self.stable_list
+        self.stable_list = self._walk.stable_list = self._new_list()
         self.ground.reset()
         self._facets = None
         self._tracker.reset()
         self._slip_legs = self._recent_slip = self._track_slip = ()
         self._gave_up = None
         self.log.emit(max(self._t_joints, self._t_imu), "reset")
+
+    def _new_list(self) -> StableList:
+        cfg = self.config
+        return StableList(self.index, self.points, cfg.radius, cfg.k, cfg.list_length,
+                          self._rng, self._pools)
 
     def close(self) -> None:
         """Release the planner's OMPL objects and the log file."""

@@ -20,11 +20,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexrun.cycle_search import WINDOW, CycleSearch
 from hexrun.errors import ConfigError
 from hexrun.model.kinematics import HexapodModel
 
-_WINDOW = 24
-"""[samples] the nearest-sample search looks this far either side of the predicted one."""
+_WINDOW = WINDOW  # [samples] the nearest-sample search around the predicted sample
 
 _PULL = 0.25
 """[-] each joint sample moves the phase estimate this fraction of the way from where the
@@ -114,7 +114,7 @@ class CycleTracker:
                               "positive limits, >= 2 rate samples and >= 1 arming sample")
         self.model = model
         self._cycle_q = np.ascontiguousarray(cycle_q, dtype=float)  # (n, nq)
-        self._cycle_q2 = np.concatenate([self._cycle_q] * 3)  # for windows across the wrap
+        self._search = CycleSearch(self._cycle_q)
         self._cycle_tips = model.tips_in_body(self._cycle_q)  # (n, L, 3) in B
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
         self.rate_samples, self.arm_samples = int(rate_samples), int(arm_samples)
@@ -194,17 +194,12 @@ class CycleTracker:
         ``around`` (default: the previous one) while tracking (a cheap search), over the
         whole cycle after a reset, with ``everywhere``, or when the window's best lies on
         its edge (without the cycle's pace only)."""
-        n = len(self._cycle_q)
         centre = self._last if around is None else around
-        if self._last >= 0 and n > 2 * _WINDOW + 1 and not everywhere:
-            lo = centre % n - _WINDOW
-            rows = self._cycle_q2[lo + n:lo + n + 2 * _WINDOW + 1]  # tripled: no wrap
-            d = rows - q
-            k = int(np.argmin(np.einsum("ij,ij->i", d, d)))
+        if self._last >= 0 and self._search.windowed and not everywhere:
+            sample, _, k = self._search.window(q, centre)
             if self.sample_dt is not None or 0 < k < 2 * _WINDOW:
-                return (lo + k) % n
-        d = self._cycle_q - q
-        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+                return sample
+        return self._search.whole(q)[0]
 
     def update(self, t: float, q: np.ndarray, tips_in_body: np.ndarray | None = None
                ) -> TrackVerdict:

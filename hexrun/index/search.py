@@ -35,7 +35,8 @@ def _gamma(n: int) -> float:
 
 
 class RadiusSearch:
-    """The run-time query engine of one index (immutable; safe from several threads).
+    """The run-time query engine of one index (immutable but for the cache :meth:`region`
+    fills; safe from several threads).
 
     Args:
         points: (N, d) P in original order, float64, read-only [rad].
@@ -51,6 +52,7 @@ class RadiusSearch:
         with np.errstate(all="ignore"):  # absurd magnitudes just disable the fast path
             rt = runtime_arrays(points, arrays, depth, file)
         self.rt = rt
+        self._centres: np.ndarray | None = None  # for region(), made on first use
         scratch = np.zeros(d + 3, dtype=np.float32)  # query vector [r, y (d), 1, 0]
         scratch[d + 1] = 1.0
         scratch.setflags(write=False)
@@ -71,15 +73,14 @@ class RadiusSearch:
         """The leaves whose balls meet the ball of radius ``reach`` [rad] around ``centre``
         (d,) [rad]: every point of P within ``reach`` of ``centre`` lies in one of them."""
         rt = self.rt
+        if self._centres is None:  # the leaves' centres - mu, float64, made once (L, d)
+            self._centres = np.ascontiguousarray(rt.balls[1:-1].T, dtype=np.float64)
         c = np.asarray(centre, dtype=np.float64) - rt.mu
-        diff = rt.balls[1:-1].T.astype(np.float64) - c  # (L, d) leaf centres - centre
+        diff = self._centres - c
         dist = np.sqrt(np.einsum("ld,ld->l", diff, diff))
         slack = 1e-9 * (1.0 + reach + float(np.sqrt(c @ c)) + rt.ball_scale)  # rounding
         leaves = np.flatnonzero(dist <= reach + rt.radius + slack)
-        balls = np.ascontiguousarray(rt.balls[:, leaves])
-        for arr in (leaves, balls):
-            arr.setflags(write=False)
-        return Region(leaves, balls, int(rt.leaf_count[leaves].sum()))
+        return Region(leaves, np.ascontiguousarray(rt.balls[:, leaves]), rt.leaf_count[leaves])
 
     def hits(self, x: np.ndarray, r: float, region: Region | None = None
              ) -> tuple[np.ndarray, bool]:
@@ -147,7 +148,17 @@ class Region(NamedTuple):
 
     leaves: np.ndarray  # (k,) int64 leaf numbers, ascending
     balls: np.ndarray  # (d+2, k) float32 their columns of Runtime.balls
-    n_points: int  # points in those leaves
+    counts: np.ndarray  # (k,) int64 points in each of them
+
+    @property
+    def n_points(self) -> int:
+        """Points in the region's leaves."""
+        return int(self.counts.sum())
+
+    def subset(self, keep: np.ndarray) -> Region:
+        """The region of the leaves at positions ``keep`` (ascending) of this one."""
+        return Region(self.leaves[keep], np.ascontiguousarray(self.balls[:, keep]),
+                      self.counts[keep])
 
 
 class Runtime(NamedTuple):
