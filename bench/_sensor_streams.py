@@ -40,19 +40,12 @@ from _slips import detected_slip
 
 from hexrun.artefact.cache import StableCache
 from hexrun.config import RuntimeConfig
-from hexrun.sensing import roll_pitch_from_quaternion
+from hexrun.geometry import quaternion_from_roll_pitch, roll_pitch_from_quaternion
 from hexrun.stabiliser import Decision, Kind, Stabiliser
 
 RATE = {"joints": 35.0, "imu": 100.0}
 SLACK = 0.05  # [rad] readings this far beyond the joint limits are accepted (Stabiliser)
 QUAT_TOL = 0.1  # quaternion norm tolerance (hexrun.sensing.check_quaternion)
-
-
-def quaternion(roll: float, pitch: float) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of R = Ry(pitch) Rx(roll)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    return (cr * cp, sr * cp, cr * sp, -sr * sp)
 
 
 def vm_rss_kib() -> int:
@@ -151,7 +144,7 @@ def _imu(draw: Draw) -> tuple[Any, bool, str]:
         return (1.0, 0.0, 0.0, 0.0), False, kind
     if kind == "big_tilt":
         roll, pitch = uniform(draw, -1.4, 1.4), uniform(draw, -1.4, 1.4)
-    q = np.array(quaternion(roll, pitch))
+    q = np.array(quaternion_from_roll_pitch(roll, pitch))
     if kind in ("tilt", "big_tilt"):
         return tuple(q), False, kind
     if kind == "near_unit":
@@ -304,7 +297,7 @@ class Checker:
             n = math.sqrt(w * w + x * x + y * y + z * z)
             rp = roll_pitch_from_quaternion(w / n, x / n, y / n, z / n)
         elif accepted and tick.stream == "imu_rp":
-            rp = roll_pitch_from_quaternion(*quaternion(*value))
+            rp = roll_pitch_from_quaternion(*quaternion_from_roll_pitch(*value))
         d = self._call(tick, value)
         if d is None:
             return None
@@ -485,10 +478,10 @@ def long_walk(cache: StableCache, seconds: float, *, config: RuntimeConfig | Non
         if stream == "joints":
             q = q_now(t)
             if mode == "walk":  # the body's orientation until the next joint sample
-                imu = quaternion(*gait.roll_pitch(t))
+                imu = quaternion_from_roll_pitch(*gait.roll_pitch(t))
             else:
                 st = cmap.predict(q[None])
-                imu = quaternion(float(st.roll[0]), float(st.pitch[0]))
+                imu = quaternion_from_roll_pitch(float(st.roll[0]), float(st.pitch[0]))
             d = timed(stab.on_joints, t, q)
         else:
             d = timed(stab.on_imu, t, imu)

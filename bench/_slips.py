@@ -13,8 +13,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from hexrun.constraints import rotation_local_body
 from hexrun.errors import KinematicsError
+from hexrun.geometry import rotation_local_body
 
 
 class Slip(NamedTuple):

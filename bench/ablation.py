@@ -28,7 +28,7 @@ from _common import machine, write_json
 
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.experiment import setup_for, world_from_config
 from hexsim.experiment.metrics import mean_finite, median_finite
 from hexsim.experiment.protocol import run_trials

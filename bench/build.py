@@ -86,8 +86,8 @@ def rejection_baseline(seconds: float, checks: str) -> dict:
     """Accepted M_stable samples per second (one core) for uniform sampling in the cycle's
     joint box, checked with the build's ``checks`` ("numba" or "numpy")."""
     from hexcache.validity import validity_for
+    from hexgait import TripodGait
     from hexrun import build_robot, load_config
-    from hexsim.gait import TripodGait
 
     config = load_config(CONFIG)
     robot = build_robot(config)

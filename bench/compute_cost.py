@@ -30,7 +30,7 @@ from _common import machine, write_json
 import hexrun.stabiliser as stabiliser
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.experiment import Trial, run_episode, setup_for
 from hexsim.experiment.trial import trial_offset, trial_seed
 

@@ -88,7 +88,7 @@ def per_config_us(fn: Callable[[np.ndarray], object], Q: np.ndarray, repeats: in
 
 def main(before: str, quick: bool, count_deg: float, repeats: int) -> dict:
     from hexrun.artefact.reader import load
-    from hexrun.constraints import ConstraintMap
+    from hexrun.model.constraints import ConstraintMap
 
     seeds, nodes = (12, 200) if quick else (48, 500)
     runs: dict[str, list[dict]] = {"before": [], "after": []}

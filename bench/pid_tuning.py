@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import write_json
 
 from hexrun.config import load_config
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.control import PidConfig
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
 

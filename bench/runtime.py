@@ -126,7 +126,7 @@ def candidate_list(cache: Any, q_pre: np.ndarray, rng: np.random.Generator, *, k
                    radius: float) -> np.ndarray:
     """Algorithm 1's set for c_current = q_pre, drawn by the runtime's own StableList
     (its KD radius query and randomSelect): up to k points of P within r, then q_pre."""
-    from hexrun.stable_list import StableList
+    from hexrun.stable_list.populate import StableList
 
     stable = StableList(cache.index, cache.points, radius, k, 1, rng)
     stable.populate(q_pre)

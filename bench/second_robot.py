@@ -35,12 +35,12 @@ from _common import machine, write_json
 from robots import HexapodSpec
 
 from hexcache.build import build_cache
+from hexgait import TripodGait
 from hexrun.config import load_config
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol
 from hexsim.experiment.protocol import make_setup, run_protocol
 from hexsim.experiment.settings import world_from_config
-from hexsim.gait import TripodGait
 
 ROBOTS = {"test (tibia 250 mm)": HexapodSpec(),
           "compact (tibia 150 mm)": HexapodSpec(name="hexa60_compact", tibia=0.15,

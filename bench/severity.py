@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, write_json
 
 from hexrun.config import load_config
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol, Setup, Trial, run_episode, world_from_config
 from hexsim.experiment.metrics import angle_stats
 from hexsim.experiment.placement import PLATE_LENGTH_STRIDES, PLATE_WIDTH_REACHES

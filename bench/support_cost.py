@@ -37,8 +37,8 @@ from _slips import synthetic_slips
 
 import hexrun
 from hexrun.artefact.reader import load
+from hexrun.model.support import SupportPredictor
 from hexrun.recovery import build_recovery_problem, validity
-from hexrun.support import SupportPredictor
 
 DEFAULT_ARTEFACT = Path(__file__).resolve().parents[1] / "artifacts" / "phantomx_tripod.h5"
 BATCHES = (1, 2, 4, 8, 16, 32, 1024)

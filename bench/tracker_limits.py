@@ -1,6 +1,6 @@
 """Choose the cycle tracker's limits: its noise floor on plain floor, its reach on slips.
 
-The tracker (``hexrun.tracking``) flags a supporting foot that moves against the other
+The tracker (``hexrun.detect.tracker``) flags a supporting foot that moves against the other
 supporting feet by more than ``track_travel_mm`` or faster than ``track_speed_mm_s``. The
 limits must sit above what plain walking gives and below what a slip gives, so they are
 chosen here without the stabiliser acting (condition ``none``; the tracker is replayed on
@@ -31,8 +31,8 @@ from _common import machine, write_json
 
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
-from hexrun.robot import build_robot
-from hexrun.tracking import CycleTracker, cycle_sample_dt
+from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
+from hexrun.model.robot import build_robot
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
 from hexsim.experiment.trial import trial_offset, trial_seed
 from hexsim.world.sensors import JointSample

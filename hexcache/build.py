@@ -22,12 +22,13 @@ from hexcache.forest.tree import trees_per_process
 from hexcache.output import prepare_file
 from hexcache.validity import SLOWER_NOTE, validity_for
 from hexcache.writer import write_artefact
+from hexgait import TripodGait
+from hexrun.artefact.resolution import edge_resolution
 from hexrun.config import MODES, HexstabConfig
+from hexrun.cycle import Cycle, check_cycle_stable
 from hexrun.errors import ConfigError
 from hexrun.index import KDIndex
-from hexrun.resolution import edge_resolution
-from hexrun.robot import build_robot
-from hexsim.gait import Cycle, TripodGait, check_cycle_stable
+from hexrun.model.robot import build_robot
 
 
 class BuildReport(NamedTuple):

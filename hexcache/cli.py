@@ -21,11 +21,12 @@ from hexcache.cycle_file import write_cycle
 from hexcache.forest import terminal_progress
 from hexcache.output import prepare_file, prepare_folder
 from hexcache.progress import terminal_messages
+from hexgait import TripodGait
 from hexrun.config import MODES, HexstabConfig, load_config
+from hexrun.cycle import MIN_SAMPLES, check_cycle_stable
 from hexrun.errors import ConfigError, HexstabError
-from hexrun.robot import Robot, build_robot
+from hexrun.model.robot import Robot, build_robot
 from hexrun.ros.messages import IMU_FRAMES
-from hexsim.gait import MIN_SAMPLES, TripodGait, check_cycle_stable
 
 app = typer.Typer(
     name="hexcache",

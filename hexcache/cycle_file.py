@@ -44,8 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hexrun.cycle import MIN_SAMPLES, Cycle
 from hexrun.errors import CycleError
-from hexsim.gait import MIN_SAMPLES, Cycle
 
 FORMAT_NAME = "hexstab-cycle"
 FORMAT_MAJOR = 1

@@ -26,10 +26,10 @@ from hexcache.forest import Forest
 from hexrun.artefact import schema as S  # noqa: N812 - the shared name table
 from hexrun.artefact.rules import forest_problem, seeds_problem, sha256_hex, tree_roots
 from hexrun.config import HexstabConfig
+from hexrun.cycle import Cycle
 from hexrun.errors import ArtefactWriteError, IndexCorruptError
 from hexrun.index import KDIndex
-from hexrun.robot import Robot
-from hexsim.gait import Cycle
+from hexrun.model.robot import Robot
 
 CHUNK_BYTES = 1 << 20
 """Target size of one HDF5 chunk [bytes] (chunks are whole rows along the first axis)."""

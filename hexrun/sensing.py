@@ -13,6 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexrun.geometry import roll_pitch_from_quaternion
+
 
 class Reading(NamedTuple):
     """A validated sample's ``value`` (joints (nq,) [rad] or (roll, pitch) [rad]);
@@ -20,16 +22,6 @@ class Reading(NamedTuple):
 
     value: np.ndarray | tuple[float, float] | None
     reason: str
-
-
-def roll_pitch_from_quaternion(w: float, x: float, y: float, z: float) -> tuple[float, float]:
-    """Roll and pitch [rad] of the body from its unit orientation quaternion in a
-    gravity-aligned world frame (Z-Y-X Euler angles, yaw dropped), the convention of
-    :mod:`hexrun.constraints`: R_local_body = Ry(pitch) Rx(roll)."""
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = 2.0 * (w * y - z * x)
-    pitch = math.asin(max(-1.0, min(1.0, s)))
-    return roll, pitch
 
 
 def check_time(t: object, last: float) -> tuple[float, str]:

@@ -3,7 +3,7 @@
 Each call (:meth:`Stabiliser.on_joints`, :meth:`Stabiliser.on_imu`,
 :meth:`Stabiliser.on_path_done`) returns a :class:`~hexrun.decision.Decision` and never
 raises. Detection (paper, section 2.2) tests the latest joints with the IMU's tilt about the
-learnt ground plane (:mod:`hexrun.ground`) against M_constr; Algorithm 1 adds a set to the
+learnt ground plane (:mod:`hexrun.detect.ground`) against M_constr; Algorithm 1 adds a set to the
 list A for every new joint sample while the robot is stable; Algorithm 2 walks the
 candidates (:mod:`hexrun.recovery.walk`), plans to one per call, hands out the path and
 re-checks after it has been executed, until the state is inside M_constr again, or gives up
@@ -20,14 +20,16 @@ import time
 import numpy as np
 
 from hexrun.artefact.cache import StableCache
-from hexrun.compat import runtime_cloud
+from hexrun.artefact.compat import runtime_cloud
 from hexrun.config import RuntimeConfig
-from hexrun.constraints import ConstraintMap
 from hexrun.decision import Decision as Decision
 from hexrun.decision import Kind as Kind
+from hexrun.detect.ground import GroundPlane
+from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
 from hexrun.events import EventLog
-from hexrun.ground import GroundPlane
-from hexrun.phase_pools import PhasePools
+from hexrun.geometry import quaternion_from_roll_pitch
+from hexrun.model.constraints import ConstraintMap
+from hexrun.model.support import SupportPredictor
 from hexrun.recovery.deflection import compensated
 from hexrun.recovery.effort import RecoveryEffort
 from hexrun.recovery.ompl_planner import RecoveryPlanner
@@ -35,9 +37,8 @@ from hexrun.recovery.problem import build_recovery_problem
 from hexrun.recovery.trajectory import densify, time_parameterise
 from hexrun.recovery.walk import CandidateWalk
 from hexrun.sensing import check_joints, check_quaternion, check_time
-from hexrun.stable_list import StableList
-from hexrun.support import SupportPredictor
-from hexrun.tracking import CycleTracker, cycle_sample_dt
+from hexrun.stable_list.pools import PhasePools
+from hexrun.stable_list.populate import StableList
 
 _Mode = enum.Enum("_Mode", "WALKING RECOVERING EXECUTING SETTLING GAVE_UP")
 
@@ -54,7 +55,7 @@ class Stabiliser:
         config: run-time parameters (mode, r, k, list length, budget, speeds, seed, ...).
         log: event log (default: in memory only).
         constraints: the constraint map of the robot's config (``build_robot(config).cmap``);
-            the artefact's constraints must match it (:mod:`hexrun.compat`). None: only the
+            the artefact's constraints must match it (:mod:`hexrun.artefact.compat`). None: only the
             mode is checked.
 
     Raises:
@@ -151,9 +152,7 @@ class Stabiliser:
             if math.isnan(r) or math.isnan(p):
                 return self._fault(_finite_or_nan(t), f"IMU: roll {roll!r:.40} and pitch "
                                    f"{pitch!r:.40} must be finite numbers")
-            cr, sr = math.cos(r / 2), math.sin(r / 2)
-            cp, sp = math.cos(p / 2), math.sin(p / 2)
-            return self.on_imu(t, (cr * cp, sr * cp, cr * sp, -sr * sp))
+            return self.on_imu(t, quaternion_from_roll_pitch(r, p))
         except Exception as exc:
             return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
 

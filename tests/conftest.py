@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from hexrun.config import HexstabConfig, load_config
-from hexrun.robot import Robot, build_robot
+from hexrun.model.robot import Robot, build_robot
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 DEFAULT_TOML = CONFIG_DIR / "phantomx_tripod.toml"

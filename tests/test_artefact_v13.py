@@ -15,6 +15,7 @@ import pytest
 from hexcache.writer import write_artefact
 from hexrun.artefact import schema
 from hexrun.artefact.reader import load
+from hexrun.artefact.resolution import edge_resolution
 from hexrun.config import RuntimeConfig
 from hexrun.errors import (
     ArtefactError,
@@ -23,7 +24,6 @@ from hexrun.errors import (
     ArtefactWriteError,
     NotAnArtefactError,
 )
-from hexrun.resolution import edge_resolution
 from hexrun.stabiliser import Stabiliser
 
 DATA = Path(__file__).resolve().parent / "data"

@@ -15,7 +15,7 @@ from bag_helpers import FORMATS
 from hexcache.bags.replay import ReplayOptions, replay_bag
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
-from hexrun.robot import Robot
+from hexrun.model.robot import Robot
 from hexsim.experiment import Episode, Setup, Trial, run_episode
 from hexsim.experiment.legs import quick_legs
 from hexsim.io.bag import bag_name, write_run_bag

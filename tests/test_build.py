@@ -16,9 +16,9 @@ from hexcache.cycle_file import read_cycle, write_cycle
 from hexcache.writer import dataset_sha256
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
+from hexrun.cycle import Cycle
 from hexrun.index import KDIndex
-from hexrun.robot import build_robot
-from hexsim.gait import Cycle
+from hexrun.model.robot import build_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 SMALL = ["--seeds", "4", "--nodes-per-tree", "25", "--quiet"]

@@ -12,7 +12,7 @@ import hexcache
 from hexcache.cli import app
 from hexcache.cycle_file import read_cycle
 from hexrun.config import HexstabConfig, load_config
-from hexrun.robot import Robot, build_robot
+from hexrun.model.robot import Robot, build_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 

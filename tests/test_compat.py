@@ -14,7 +14,7 @@ from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig, config_from_dict
 from hexrun.errors import ConstraintMismatchError, HexstabError
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexrun.stabiliser import Stabiliser
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"

@@ -13,7 +13,7 @@ import pytest
 
 from hexrun.config import SCHEMA, HexstabConfig, RuntimeConfig, config_from_dict, load_config
 from hexrun.errors import ConfigError, ConfigFileError, ConfigProblemsError
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 
 
 def test_default_config_has_the_papers_numbers(default_config: HexstabConfig) -> None:

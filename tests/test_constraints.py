@@ -7,9 +7,9 @@ import pytest
 from geometry_helpers import rot_x, rot_y
 
 from hexrun.config import MODES, HexstabConfig
-from hexrun.constraints import ConstraintMap, Constraints, TaskState
 from hexrun.errors import ConfigError
-from hexrun.robot import Robot, build_robot
+from hexrun.model.constraints import ConstraintMap, Constraints, TaskState
+from hexrun.model.robot import Robot, build_robot
 
 DEG = np.pi / 180
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hexcache.cycle_file import FORMAT_LINE, read_cycle, write_cycle
+from hexrun.cycle import Cycle
 from hexrun.errors import CycleError
-from hexsim.gait import Cycle
 
 NAMES = tuple(f"{leg}_{j}_joint" for leg in ("lf", "rf", "lm", "rm", "lr", "rr")
               for j in ("coxa", "femur", "tibia"))

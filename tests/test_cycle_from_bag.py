@@ -14,11 +14,11 @@ from typer.testing import CliRunner
 from hexcache.bags.cycle import extract_cycle
 from hexcache.cli import app
 from hexcache.cycle_file import read_cycle
+from hexgait import TripodGait
 from hexrun.config import HexstabConfig, load_config
 from hexrun.errors import CycleError
-from hexrun.robot import Robot
+from hexrun.model.robot import Robot
 from hexsim.experiment.settings import world_from_config
-from hexsim.gait import TripodGait
 from hexsim.io.bag import write_run_bag
 from hexsim.world.sensors import ImuSample, JointSample, SensorConfig
 

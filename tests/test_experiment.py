@@ -18,11 +18,12 @@ from typer.testing import CliRunner
 
 from hexcache.build import build_cache
 from hexcache.cli import app
+from hexgait import TripodGait, min_jerk
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
-from hexrun.constraints import rotate_to_local
 from hexrun.errors import ConfigError
-from hexrun.robot import Robot
+from hexrun.geometry import rotate_to_local
+from hexrun.model.robot import Robot
 from hexrun.stabiliser import Decision, Kind
 from hexsim.control import ExecutorConfig, ExecutorMode, GaitExecutor, LevellingPid, PidConfig
 from hexsim.control.controller import ComputeModel, Controller, Recovery
@@ -52,7 +53,6 @@ from hexsim.experiment.metrics import (
 from hexsim.experiment.paper import PAPER_SIGMA, PAPER_TREC
 from hexsim.experiment.placement import PLATE_LENGTH_STRIDES, PLATE_OUTWARD_REACHES
 from hexsim.experiment.tables import sigma_table, trec_table
-from hexsim.gait import TripodGait, min_jerk
 from hexsim.world.sensors import ImuSample
 
 TICK = 1.0 / 35.0

@@ -10,13 +10,13 @@ import pytest
 from pin_reference import pin_evaluate, pin_reference
 from reference_stability import Limits, boundary_distance, reference_inside, resting_facets
 
+from hexgait import TripodGait
 from hexrun.artefact.reader import load
 from hexrun.artefact.schema import SCHEMA_VERSION
 from hexrun.config import RuntimeConfig
-from hexrun.robot import Robot
+from hexrun.model.robot import Robot
+from hexrun.model.support import SupportPredictor
 from hexrun.stabiliser import Stabiliser
-from hexrun.support import SupportPredictor
-from hexsim.gait import TripodGait
 
 DATA = Path(__file__).resolve().parent / "data"
 H = 0.35  # [m]

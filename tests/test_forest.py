@@ -7,9 +7,9 @@ import pytest
 
 from hexcache.forest import ForestParams, cycle_box, grow_forest, tree_groups
 from hexcache.forest.tree import describe_group, group_seed, trees_per_process
+from hexgait import TripodGait
 from hexrun.config import HexstabConfig
-from hexrun.robot import Robot
-from hexsim.gait import TripodGait
+from hexrun.model.robot import Robot
 
 
 def test_groups_depend_on_the_tree_size_only() -> None:

@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import hexsim
+import hexgait
+import hexrun.cycle
+from hexgait import TripodGait
 from hexrun.config import HexstabConfig, load_config
+from hexrun.cycle import MIN_SAMPLES, Cycle, check_cycle_stable
 from hexrun.errors import ConfigError, CycleError
-from hexrun.robot import Robot, build_robot
-from hexsim.gait import MIN_SAMPLES, Cycle, TripodGait, check_cycle_stable
+from hexrun.model.robot import Robot, build_robot
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 
@@ -205,13 +207,15 @@ def test_cycle_validation() -> None:
 
 
 def test_public_api_resolves() -> None:
-    for name in ("Cycle", "TripodGait", "check_cycle_stable", "MIN_SAMPLES"):
-        assert getattr(hexsim, name) is not None
-    assert hexsim.TripodGait is TripodGait
+    for name in ("TripodGait", "bump", "min_jerk"):
+        assert getattr(hexgait, name) is not None
+    for name in ("Cycle", "CycleSearch", "check_cycle_stable", "MIN_SAMPLES"):
+        assert getattr(hexrun.cycle, name) is not None
+    assert hexgait.TripodGait is TripodGait
 
 
 def test_gait_imports_without_mujoco() -> None:
-    code = ("import sys, hexsim, hexsim.gait, hexcache.cli; "
+    code = ("import sys, hexsim, hexgait, hexcache.cli; "
             "sys.exit(sorted(m for m in ('mujoco', 'matplotlib') if m in sys.modules) or 0)")
     root = str(Path(__file__).resolve().parents[1])
     done = subprocess.run([sys.executable, "-c", code], cwd=root, check=False,

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
-from hexrun.ground import GroundPlane
+from hexrun.detect.ground import GroundPlane
 from hexrun.stabiliser import Kind, Stabiliser
 
 DEG = math.pi / 180

@@ -12,8 +12,8 @@ from pin_reference import PinReference, PinResult, pin_evaluate, pin_reference
 
 from hexrun.errors import JointLimitError, ModelError, OutOfReachError
 from hexrun.model.kinematics import HexapodModel
+from hexrun.model.robot import Robot
 from hexrun.model.urdf import parse_urdf
-from hexrun.robot import Robot
 
 N_RANDOM = 1000
 FK_TOL = 1e-9  # [m]

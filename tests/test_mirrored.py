@@ -18,7 +18,7 @@ from hexcache.build import build_cache
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig, RuntimeConfig, config_from_dict
 from hexrun.errors import ConfigError
-from hexrun.robot import Robot, build_robot
+from hexrun.model.robot import Robot, build_robot
 from hexrun.stabiliser import Kind, Stabiliser
 
 NAMES = {"lf": "leg0", "rf": "leg1", "lm": "leg2", "rm": "leg3", "lr": "leg4", "rr": "leg5"}

@@ -11,10 +11,10 @@ import pytest
 
 from hexrun import RuntimeConfig, Stabiliser, load
 from hexrun.artefact.cache import StableCache
-from hexrun.config_runtime import runtime_from_dict
+from hexrun.config.runtime import runtime_from_dict
 from hexrun.errors import ConfigError
 from hexrun.index import KDIndex
-from hexrun.phase_pools import PhasePools
+from hexrun.stable_list.pools import PhasePools
 
 
 @pytest.fixture(scope="module")

@@ -171,7 +171,7 @@ def test_an_frd_imu_is_read_through_the_frame_option(cache: StableCache, tmp_pat
     bag = write_bag(tmp_path / "frd_mcap", "mcap", recs)
     with open_bag(bag, cache.joint_names, imu_frame="frd") as streams:
         imu = next(s for s in streams.samples() if s.kind == "imu")
-    from hexrun.sensing import roll_pitch_from_quaternion
+    from hexrun.geometry import roll_pitch_from_quaternion
     assert roll_pitch_from_quaternion(*imu.value) == pytest.approx((0.0, -0.1), abs=1e-12)
     with pytest.raises(BagError, match="unknown IMU frame"):
         open_bag(bag, cache.joint_names, imu_frame="enu")

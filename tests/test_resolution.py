@@ -1,4 +1,4 @@
-"""The edge-check step (hexrun.resolution): no foot tip moves more than the tip resolution
+"""The edge-check step (hexrun.artefact.resolution): no foot tip moves more than the tip resolution
 between two checked states of an edge near the cycle (issue 12, item 8)."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hexgait import TripodGait
+from hexrun.artefact.resolution import edge_resolution
+from hexrun.model.robot import Robot
 from hexrun.recovery.problem import edge_states
-from hexrun.resolution import edge_resolution
-from hexrun.robot import Robot
-from hexsim.gait import TripodGait
 
 
 @pytest.fixture(scope="module")

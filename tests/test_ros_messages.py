@@ -11,6 +11,7 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from hexrun.errors import MessageError
+from hexrun.geometry import roll_pitch_from_quaternion
 from hexrun.ros.messages import (
     JointStateAdapter,
     decision_status,
@@ -20,7 +21,6 @@ from hexrun.ros.messages import (
     joint_trajectory,
 )
 from hexrun.ros.types import MessageTypes, seconds_to_stamp
-from hexrun.sensing import roll_pitch_from_quaternion
 from hexrun.stabiliser import Decision, Kind
 
 NAMES = ("a_hip", "a_knee", "b_hip", "b_knee")

@@ -24,14 +24,15 @@ from typer.testing import CliRunner
 from hexcache.build import build_cache
 from hexcache.cli import app
 from hexcache.inspect import verify
+from hexgait import TripodGait
 from hexrun.config import load_config
+from hexrun.cycle import check_cycle_stable
 from hexrun.model.kinematics import HexapodModel
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol, run_episode
 from hexsim.experiment.legs import hips_in_body, leg_positions, quick_legs
 from hexsim.experiment.protocol import make_setup
 from hexsim.experiment.settings import world_from_config
-from hexsim.gait import TripodGait, check_cycle_stable
 
 SPEC = HexapodSpec()
 """The second robot: legs ``leg_a`` .. ``leg_f`` mounted at 30, 90, .. 330 deg on a 90 mm

@@ -12,11 +12,11 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from hexgait import TripodGait
 from hexrun.config import HexstabConfig
-from hexrun.constraints import rotation_local_body
 from hexrun.errors import ConfigError, SimulationError
-from hexrun.robot import Robot
-from hexsim.gait import TripodGait
+from hexrun.geometry import rotation_local_body
+from hexrun.model.robot import Robot
 from hexsim.world import (
     ImuSample,
     JointSample,

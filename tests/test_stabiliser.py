@@ -12,10 +12,10 @@ import pytest
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
+from hexrun.detect.tracker import cycle_sample_dt
 from hexrun.events import EventLog
 from hexrun.recovery.query import PlanResult
 from hexrun.stabiliser import Kind, Stabiliser
-from hexrun.tracking import cycle_sample_dt
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -389,7 +389,7 @@ def test_the_list_draws_its_points_within_r_of_c_current(cache: StableCache) -> 
 def test_the_detector_s_cuboids_are_closed(cache: StableCache) -> None:
     """A tip exactly on its outer cuboid's face is inside M_constr (the paper's <=), for the
     run-time detector's fast path as for the batched check; a hair further is outside."""
-    from hexrun.constraints import ConstraintMap, Constraints
+    from hexrun.model.constraints import ConstraintMap, Constraints
 
     q = cache.cycle_q[0]
     tips = cache.model.tips_in_body(q)

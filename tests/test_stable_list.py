@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from hexrun.geometry import roll_pitch_from_quaternion
 from hexrun.index import KDIndex
-from hexrun.sensing import check_joints, check_quaternion, check_time, roll_pitch_from_quaternion
-from hexrun.stable_list import StableList
+from hexrun.sensing import check_joints, check_quaternion, check_time
+from hexrun.stable_list.populate import StableList
 
 
 @pytest.fixture

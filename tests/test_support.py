@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from geometry_helpers import rot_x, rot_y
 
-from hexrun.constraints import rotation_local_body
 from hexrun.errors import HexstabError
-from hexrun.robot import Robot
-from hexrun.support import Support, SupportPredictor, roll_pitch_from_normal
+from hexrun.geometry import roll_pitch_from_normal, rotation_local_body
+from hexrun.model.robot import Robot
+from hexrun.model.support import Support, SupportPredictor
 
 H = 0.35  # [m] body height above the ground in the hand-made stances
 CONTACT_TOL = 1e-3  # [m]

@@ -10,10 +10,10 @@ import pytest
 
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
+from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
 from hexrun.errors import ConfigError
+from hexrun.model.robot import Robot
 from hexrun.recovery.preference import central_order, centrality, target_tips
-from hexrun.robot import Robot
-from hexrun.tracking import CycleTracker, cycle_sample_dt
 
 DT = 1 / 35  # joint sample period [s]
 

@@ -20,12 +20,12 @@ import pytest
 
 from hexcache.forest import cycle_box
 from hexcache.validity import SLOWER_NOTE, CompiledValidity, NumpyValidity, validity_for
+from hexgait import TripodGait
 from hexrun.artefact.reader import load
 from hexrun.config import MODES, HexstabConfig
-from hexrun.constraints import ConstraintMap, Constraints
+from hexrun.model.constraints import ConstraintMap, Constraints
 from hexrun.model.kinematics import HexapodModel
-from hexrun.robot import Robot
-from hexsim.gait import TripodGait
+from hexrun.model.robot import Robot
 
 pytest.importorskip("numba", reason="the compiled kernel needs numba (pip install '.[fast]')")
 

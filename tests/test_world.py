@@ -15,7 +15,8 @@ pytest.importorskip("mujoco")
 
 from hexrun.config import HexstabConfig, config_from_dict
 from hexrun.errors import ConfigError, ConfigProblemsError
-from hexrun.robot import Robot
+from hexrun.geometry import roll_pitch_from_quaternions
+from hexrun.model.robot import Robot
 from hexsim.experiment import Randomised, Trial, setup_for, world_from_config
 from hexsim.experiment.placement import (
     HOLE_DEPTH_LIFTS,
@@ -27,7 +28,6 @@ from hexsim.experiment.placement import (
 from hexsim.experiment.randomised import SLIP_PARAMETERS
 from hexsim.experiment.scenario import KINDS
 from hexsim.world import Hole, PlateConfig, SimConfig, Terrain, build_sim
-from hexsim.world.sim import roll_pitch_from_quat
 
 
 def _world(data: dict[str, Any], config_dir: Path) -> Any:
@@ -106,7 +106,7 @@ def test_on_a_slope_the_imu_reads_gravity_and_the_truth_the_ground(
     slope = math.radians(5)
     sim = build_sim(default_config, replace(default_world.sim, terrain=Terrain(slope=slope)),
                     robot=robot)
-    roll_g, _ = roll_pitch_from_quat(sim.imu().quat)
+    roll_g, _ = roll_pitch_from_quaternions(sim.imu().quat)
     roll_l, pitch_l = sim.roll_pitch()
     assert roll_g == pytest.approx(slope, abs=math.radians(0.5))  # left side uphill
     assert abs(roll_l) < math.radians(0.5) and abs(pitch_l) < math.radians(0.5)

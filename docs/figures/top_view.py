@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from hexrun.config import load_config
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -19,9 +19,9 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from hexcache.bags.reader import DEFAULT_JOINT_TOPIC, Progress, open_bag
+from hexrun.cycle import Cycle
 from hexrun.errors import CycleError
 from hexrun.model.kinematics import HexapodModel
-from hexsim.gait import Cycle
 
 MIN_CYCLES = 3
 """Fewest whole steady cycles a stream must hold."""

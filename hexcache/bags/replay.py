@@ -29,8 +29,8 @@ from hexcache.output import atomic_output, prepare_folder
 from hexrun.artefact.cache import StableCache
 from hexrun.config import RuntimeConfig
 from hexrun.events import EventLog
+from hexrun.geometry import roll_pitch_from_quaternion
 from hexrun.ros.feed import StabiliserFeed
-from hexrun.sensing import roll_pitch_from_quaternion
 from hexrun.stabiliser import Stabiliser
 
 EVENTS, SUMMARY, FIGURE = "events.jsonl", "summary.json", "replay.png"

@@ -30,8 +30,8 @@ from hexcache.forest.tree import (
 )
 from hexcache.forked import WorkerFailedError, run_forked
 from hexcache.validity import Validity, validity_for
-from hexrun.constraints import ConstraintMap
 from hexrun.errors import HexstabError
+from hexrun.model.constraints import ConstraintMap
 
 
 class Forest(NamedTuple):

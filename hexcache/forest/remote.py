@@ -14,7 +14,7 @@ from hexcache import __version__
 from hexcache.forest.tree import BuildError, GroupTask, Tree, describe_group, grow_group
 from hexcache.forked import run_forked
 from hexcache.validity import validity_for
-from hexrun.constraints import ConstraintMap
+from hexrun.model.constraints import ConstraintMap
 
 
 def grow_group_task(cmap: ConstraintMap, task: GroupTask, version: str) -> list[tuple[int, Tree]]:

@@ -4,7 +4,7 @@ A tree is a plain OMPL RRT (goal bias 0, a goal that can never be reached) grown
 configuration of the cycle inside M_stable, stopping at exactly ``nodes_per_tree`` vertices:
 a counting motion validator accepts edges, and RRT adds one vertex per accepted edge. Every
 edge is checked at states spaced at most ``check_step`` [rad] apart (see
-:mod:`hexrun.resolution`), end state first, in one call of a
+:mod:`hexrun.artefact.resolution`), end state first, in one call of a
 :class:`~hexcache.validity.Validity` (the compiled kernel, or hexrun's numpy code: the same
 decisions).
 

@@ -7,7 +7,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from hexrun.constraints import ConstraintMap
+from hexrun.model.constraints import ConstraintMap
 
 SLOWER_NOTE = ("note: numba is not installed, so states are checked with hexrun's numpy code "
                "(about 10x slower); pip install 'hexstab[fast]' for the compiled kernel")

@@ -1,12 +1,12 @@
 """The compiled validity kernel (numba): hexrun's M_stable test for one state and a whole edge.
 
 It evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
-:meth:`hexrun.constraints.ConstraintMap.in_stable`: the tip and centre-of-mass forms of
+:meth:`hexrun.model.constraints.ConstraintMap.in_stable`: the tip and centre-of-mass forms of
 :class:`hexrun.model.kinematics.HexapodModel`, every tip triple's plane of
-:class:`hexrun.support.SupportPredictor`, the facet rule (which resting facets the
+:class:`hexrun.model.support.SupportPredictor`, the facet rule (which resting facets the
 constraints must hold on: :func:`facets_to_check`), the orientation from each facet's normal,
 the cuboids and Theta of the mode, and the stability margin of each facet when one is
-required (:meth:`hexrun.support.SupportPredictor._facet_margins`). The arithmetic follows
+required (:meth:`hexrun.model.support.SupportPredictor._facet_margins`). The arithmetic follows
 the numpy code operation by operation; see docs/method.md (compiled validity kernel) for
 what is and is not bit-equal.
 Importing this module imports numba: use :mod:`hexcache.validity.checker` instead.
@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hexrun.support import PLANE_TOL as SUPPORT_TOL
+from hexrun.model.support import PLANE_TOL as SUPPORT_TOL
 
 _JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 MARGIN_SIDE_TOL = 1e-7
@@ -131,7 +131,7 @@ def facets_to_check(tri_data: np.ndarray, chosen: np.ndarray, every_facet: bool)
     """The facet rule: which triangles' planes the constraints must hold on, written to
     ``chosen``; returns how many (0: no resting support, the state is invalid).
 
-    hexrun's rule (:class:`hexrun.support.SupportPredictor`, rules 4-5): every resting facet,
+    hexrun's rule (:class:`hexrun.model.support.SupportPredictor`, rules 4-5): every resting facet,
     in triple order; with ``every_facet`` False (the rule of schema 1.0/1.1 artefacts) only
     the least tilted one (the first of equal scores).
     """

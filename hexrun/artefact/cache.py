@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from hexrun.constraints import ConstraintMap, Constraints
 from hexrun.errors import ArtefactValueError
 from hexrun.index import KDIndex
+from hexrun.model.constraints import ConstraintMap, Constraints
 from hexrun.model.kinematics import HexapodModel
 
 _ARRAYS = ("cycle_phase", "cycle_time", "cycle_q", "seed_index", "seed_phase", "points", "tree",

@@ -28,6 +28,7 @@ from hexrun.artefact import schema as S  # noqa: N812 - the shared name table
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.container import HDF5_ERRORS, global_heap_problem, open_file
 from hexrun.artefact.metadata import ATTR_CLASSES, FileChecks
+from hexrun.artefact.resolution import edge_resolution
 from hexrun.artefact.rules import (
     cycle_problem,
     forest_problem,
@@ -36,7 +37,6 @@ from hexrun.artefact.rules import (
     sha256_hex,
     tree_roots,
 )
-from hexrun.constraints import ConstraintMap, Constraints
 from hexrun.errors import (
     ArtefactError,
     ArtefactIntegrityError,
@@ -48,8 +48,8 @@ from hexrun.errors import (
     NotAnArtefactError,
 )
 from hexrun.index import KDIndex
+from hexrun.model.constraints import ConstraintMap, Constraints
 from hexrun.model.kinematics import HexapodModel
-from hexrun.resolution import edge_resolution
 
 CHECK_POINTS = ("none", "sample", "all")
 DERIVED_TIP_RESOLUTION = 0.003

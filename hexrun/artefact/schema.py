@@ -38,7 +38,7 @@ MIN_SUPERBLOCK_V110 = 2
 """Superblock versions from 2 on checksum the file's metadata (HDF5 1.8+ formats)."""
 EVERY_FACET_SINCE = (1, 2)
 """First schema whose points are in M_stable on every resting facet (before: on the least
-tilted one; :class:`hexrun.support.SupportPredictor`)."""
+tilted one; :class:`hexrun.model.support.SupportPredictor`)."""
 
 # root attributes
 A_FORMAT = "format"

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexrun.errors import ModelError
+from hexrun.geometry import rpy_to_matrix
 
 _MOVING = ("revolute", "continuous")
 _SUPPORTED = (*_MOVING, "fixed")
@@ -39,19 +40,6 @@ class _Joint:
 class _Inertial:
     mass: float  # [kg]
     com: np.ndarray  # (3,) in the link frame [m]
-
-
-def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw [rad] -> rotation matrix Rz(y) Ry(p) Rx(r)."""
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
 
 
 def _floats(text: str | None, n: int, what: str, default: str) -> np.ndarray:

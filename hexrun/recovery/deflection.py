@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexrun.model.kinematics import HexapodModel
-from hexrun.support import SupportPredictor
+from hexrun.model.support import SupportPredictor
 
 GRAVITY = 9.81
 """[m/s^2]"""

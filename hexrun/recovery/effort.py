@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from hexrun.config import RuntimeConfig
-from hexrun.constraints import ConstraintMap
+from hexrun.model.constraints import ConstraintMap
 from hexrun.recovery.problem import build_recovery_problem
 
 

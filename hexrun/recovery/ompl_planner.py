@@ -24,7 +24,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from hexrun.constraints import ConstraintMap
+from hexrun.model.constraints import ConstraintMap
 from hexrun.recovery.problem import RecoveryProblem, edge_states, path_states
 from hexrun.recovery.query import PlanResult, Query, check_inputs
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexrun.constraints import Constraints
+from hexrun.model.constraints import Constraints
 from hexrun.model.kinematics import HexapodModel
 
 

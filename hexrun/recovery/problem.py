@@ -17,7 +17,7 @@ prediction *anchored* to the measurement::
 
 where f* is the start's facet nearest the measurement (the one the robot stands on), so the
 start is evaluated on it exactly as the detector saw it; the foot tips in L are recomputed
-with the anchored angles of each facet (:func:`~hexrun.constraints.predicted_state`).
+with the anchored angles of each facet (:func:`~hexrun.model.constraints.predicted_state`).
 
 Scalar violation w.r.t. M_constr (outer cuboids D and Theta) in the problem's mode::
 
@@ -52,15 +52,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexrun.config import MODES
-from hexrun.constraints import (
+from hexrun.errors import RecoveryError
+from hexrun.model.constraints import (
     ConstraintMap,
     TaskState,
     concat_states,
     predicted_state,
     rotate_to_local,
 )
-from hexrun.errors import RecoveryError
-from hexrun.support import Support
+from hexrun.model.support import Support
 
 _CHUNK = 1024  # configurations per vectorised pass (as ConstraintMap.predict)
 VIOLATION_SLACK = 1e-9
@@ -270,8 +270,8 @@ def _violation(cmap: ConstraintMap, tips_in_body: np.ndarray, sup: Support,
                orientation_offset: np.ndarray, mode: str, angle_scale: float) -> np.ndarray:
     """V (n,) [m] of a prediction (tips (n, L, 3) in B, its support) anchored by the offset
     (2,) [rad]: the tip distances and angle excesses of :meth:`Constraints.violation` (outer
-    cuboids), masked by ``mode``, on every facet of :func:`~hexrun.constraints.predicted_state`,
-    with the same arithmetic (the same bits)."""
+    cuboids), masked by ``mode``, on every facet of
+    :func:`~hexrun.model.constraints.predicted_state`, with the same arithmetic (the same bits)."""
     c = cmap.constraints
     n = len(sup.stable)
     starts = None if len(sup.facet_row) == n else np.searchsorted(sup.facet_row, np.arange(n))

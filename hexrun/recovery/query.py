@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.constraints import ConstraintMap
+from hexrun.model.constraints import ConstraintMap
 from hexrun.recovery.problem import RecoveryProblem, validity
 
 STATUSES = ("solved", "no_path", "timeout", "start_invalid", "goal_invalid", "error")

@@ -14,12 +14,12 @@ from collections.abc import Iterator
 import numpy as np
 
 from hexrun.config import RuntimeConfig
-from hexrun.constraints import Constraints
 from hexrun.events import EventLog
 from hexrun.index import KDIndex
+from hexrun.model.constraints import Constraints
 from hexrun.model.kinematics import HexapodModel
 from hexrun.recovery.preference import central_order, target_tips
-from hexrun.stable_list import Candidate, StableList
+from hexrun.stable_list.populate import Candidate, StableList
 
 _SCALES = (1.0, 2.0, 4.0, 8.0)  # fall-back radii, in units of r
 

@@ -33,7 +33,7 @@ import numpy as np
 from hexrun.artefact.cache import StableCache
 from hexrun.config import RuntimeConfig, check_fields
 from hexrun.errors import ConfigError
-from hexrun.robot import Robot
+from hexrun.model.robot import Robot
 from hexrun.stabiliser import Decision, Kind, Stabiliser
 from hexsim.control.executor import ExecutorMode, GaitExecutor
 from hexsim.control.pid import LevellingPid, PidConfig

@@ -44,11 +44,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexgait.profiles import min_jerk
+from hexgait.tripod import TripodGait
 from hexrun.config import check_fields
 from hexrun.errors import ConfigError, SimulationError
 from hexrun.stabiliser import Decision, Kind
-from hexsim.gait.profiles import min_jerk
-from hexsim.gait.tripod import TripodGait
 
 
 class ExecutorMode(enum.StrEnum):

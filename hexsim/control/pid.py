@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexrun.config import check_fields
-from hexrun.constraints import rotation_local_body
 from hexrun.errors import ConfigError, KinematicsError
+from hexrun.geometry import rotation_local_body
 from hexrun.model.kinematics import HexapodModel
 
 

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hexrun.config import GaitConfig
-from hexrun.robot import Robot
+from hexrun.model.robot import Robot
 
 POSITIONS = ("front left", "front right", "middle left", "middle right", "rear left",
              "rear right")

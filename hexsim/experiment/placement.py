@@ -16,10 +16,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.robot import Robot
+from hexgait import TripodGait
+from hexrun.model.robot import Robot
 from hexsim.experiment.scenario import Scenario
 from hexsim.experiment.trial import Trial
-from hexsim.gait import TripodGait
 from hexsim.world.terrain import Hole, PlateConfig, Terrain
 
 PLATE_LENGTH_STRIDES = 1.55

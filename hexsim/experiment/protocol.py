@@ -21,7 +21,7 @@ from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig, load_config
 from hexrun.errors import ConfigError, HexstabError, SimulationError
-from hexrun.robot import Robot, build_robot
+from hexrun.model.robot import Robot, build_robot
 from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.control.executor import ExecutorConfig
 from hexsim.experiment.legs import leg_positions

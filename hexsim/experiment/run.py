@@ -10,7 +10,7 @@ from pathlib import Path
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.errors import SimulationError
-from hexrun.robot import build_robot
+from hexrun.model.robot import build_robot
 from hexsim.experiment.library import write_library, write_randomised
 from hexsim.experiment.protocol import (
     ExperimentResult,

@@ -40,10 +40,11 @@ from typing import Any
 
 import numpy as np
 
+from hexgait.tripod import TripodGait
 from hexrun.artefact.cache import StableCache
 from hexrun.config import HexstabConfig
 from hexrun.errors import ConfigError
-from hexrun.robot import Robot
+from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
@@ -57,7 +58,6 @@ from hexsim.experiment.placement import (
 )
 from hexsim.experiment.scenario import Scenario, Timing
 from hexsim.experiment.trial import Trial
-from hexsim.gait.tripod import TripodGait
 from hexsim.world.config import SimConfig
 from hexsim.world.model import build_sim
 from hexsim.world.sensors import SensorConfig, SensorStreams

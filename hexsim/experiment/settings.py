@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 from typing import Any, NamedTuple, TypeVar
 
 from hexrun.config import HexstabConfig
-from hexrun.config_table import Problems, Table, unknown_keys
+from hexrun.config.table import Problems, Table, unknown_keys
 from hexrun.errors import ConfigError
 from hexsim.control.controller import ComputeModel
 from hexsim.control.pid import PidConfig

@@ -13,7 +13,6 @@ from hexsim.world.sim import FLOOR_GEOM as FLOOR_GEOM
 from hexsim.world.sim import FootContacts as FootContacts
 from hexsim.world.sim import ImuReading as ImuReading
 from hexsim.world.sim import Sim as Sim
-from hexsim.world.sim import roll_pitch_from_quat as roll_pitch_from_quat
 from hexsim.world.terrain import PLATE_GEOM as PLATE_GEOM
 from hexsim.world.terrain import Hole as Hole
 from hexsim.world.terrain import PlateConfig as PlateConfig

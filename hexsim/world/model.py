@@ -34,7 +34,7 @@ import numpy as np
 
 from hexrun.config import HexstabConfig
 from hexrun.errors import SimulationError
-from hexrun.robot import Robot, build_robot
+from hexrun.model.robot import Robot, build_robot
 from hexsim.world.config import SimConfig
 from hexsim.world.sim import (
     BASE_JOINT,

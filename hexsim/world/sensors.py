@@ -29,7 +29,12 @@ import numpy as np
 
 from hexrun.config import check_fields
 from hexrun.errors import SimulationError
-from hexsim.world.sim import Sim, quat_mul, roll_pitch_from_quat
+from hexrun.geometry import (
+    quaternion_from_rotation_vector,
+    quaternion_multiply,
+    roll_pitch_from_quaternions,
+)
+from hexsim.world.sim import Sim
 
 
 @dataclass(frozen=True)
@@ -211,17 +216,12 @@ class SensorStreams:
         true = self.sim.imu()
         if self._truth is not None:  # about L, the ground (the IMU reads against gravity)
             self._truth.append((t, *self.sim.roll_pitch()))
-        quat = quat_mul(true.quat, _small_rotation(self._rng.normal(0.0, cfg.imu_noise, 3)))
+        noise = quaternion_from_rotation_vector(self._rng.normal(0.0, cfg.imu_noise, 3))
+        quat = quaternion_multiply(true.quat, noise)
         gyro = true.gyro + self._rng.normal(0.0, cfg.gyro_noise, 3)
-        roll, pitch = roll_pitch_from_quat(quat)
+        roll, pitch = roll_pitch_from_quaternions(quat)
         quat.setflags(write=False)
         gyro.setflags(write=False)
         return ImuSample(t, t, quat, float(roll), float(pitch), gyro)
 
 
-def _small_rotation(v: np.ndarray) -> np.ndarray:
-    """Unit quaternion of the rotation vector ``v`` (3,) [rad]."""
-    angle = float(np.linalg.norm(v))
-    if angle < 1e-12:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * v / angle])

@@ -14,7 +14,6 @@ hexrun's joint order (``robot.model.joint_names``).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import mujoco
@@ -22,7 +21,8 @@ import numpy as np
 
 from hexrun.config import HexstabConfig
 from hexrun.errors import SimulationError
-from hexrun.robot import Robot
+from hexrun.geometry import quaternion_multiply, roll_pitch_from_quaternions
+from hexrun.model.robot import Robot
 from hexsim.world.config import SimConfig
 from hexsim.world.terrain import SLAB_GEOM, plate_geom_name
 
@@ -53,40 +53,6 @@ class FootContacts(NamedTuple):
 
     floor: np.ndarray
     plate: np.ndarray
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a * b of (w, x, y, z) quaternions (b applied in a's body frame)."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ])
-
-
-def roll_pitch_from_quat(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Roll and pitch of B about L from B's world orientation (w, x, y, z): (..., 4) -> (...,) x 2.
-
-    With ``R_world_body = Rz(yaw) Ry(pitch) Rx(roll)`` (hexrun's ``R_local_body`` after the
-    heading), the bottom row of R is ``(-sin pitch, cos pitch sin roll, cos pitch cos roll)``
-    whatever the yaw [rad].
-    """
-    q = np.asarray(quat, dtype=float)
-    if q.shape == (4,):  # the common case, at a fraction of numpy's per-call cost
-        w, x, y, z = (float(v) for v in q)
-        n2 = w * w + x * x + y * y + z * z
-        r20, r21 = 2.0 * (x * z - w * y) / n2, 2.0 * (y * z + w * x) / n2
-        r22 = 1.0 - 2.0 * (x * x + y * y) / n2
-        return np.float64(math.atan2(r21, r22)), np.float64(math.asin(min(1.0, max(-1.0, -r20))))
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    r20 = 2.0 * (x * z - w * y)
-    r21 = 2.0 * (y * z + w * x)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    return np.arctan2(r21, r22), np.arcsin(np.clip(-r20, -1.0, 1.0))
 
 
 class Sim:
@@ -280,7 +246,7 @@ class Sim:
 
     def roll_pitch(self) -> tuple[float, float]:
         """True roll and pitch of B about L [rad] (hexrun's convention, see module docs)."""
-        roll, pitch = roll_pitch_from_quat(self.base_quat())
+        roll, pitch = roll_pitch_from_quaternions(self.base_quat())
         return float(roll), float(pitch)
 
     def imu(self) -> ImuReading:
@@ -297,7 +263,7 @@ class Sim:
         s = self.data.sensordata
         quat = s[self._quat_adr:self._quat_adr + 4]
         if self._q_gravity[1] != 0.0:  # a slope: the world is the ground, the IMU knows up
-            quat = quat_mul(self._q_gravity, quat)
+            quat = quaternion_multiply(self._q_gravity, quat)
         return ImuReading(np.array(quat), s[self._gyro_adr:self._gyro_adr + 3].copy())
 
     def tips_in_world(self) -> np.ndarray:

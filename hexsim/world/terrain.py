@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from hexrun.errors import ConfigError
+from hexrun.geometry import quaternion_about_x
 
 PLATE_GEOM = "slip_plate"
 """Name of the (first) plate geom in the MuJoCo model; later ones get ``_1``, ``_2`` ..."""
@@ -142,7 +143,7 @@ class Terrain:
     def quat_gravity_world(self) -> np.ndarray:
         """(4,) (w, x, y, z) rotation from the ground-aligned world to a gravity-aligned
         frame: Rx(slope)."""
-        return np.array([math.cos(self.slope / 2), math.sin(self.slope / 2), 0.0, 0.0])
+        return quaternion_about_x(self.slope)
 
 
 def _inside(xy: np.ndarray, centre: tuple[float, float], size: tuple[float, float]

@@ -25,11 +25,11 @@ import numpy as np
 from hexcache import __version__
 from hexcache.forest import ForestParams, cycle_box, grow_forest
 from hexcache.writer import write_artefact
+from hexgait import TripodGait
 from hexrun.artefact import schema
 from hexrun.config import load_config
 from hexrun.index import KDIndex
-from hexrun.robot import build_robot
-from hexsim.gait import TripodGait
+from hexrun.model.robot import build_robot
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / "configs" / "phantomx_tripod.toml"

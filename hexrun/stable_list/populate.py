@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hexrun.index import KDIndex
-from hexrun.phase_pools import PhasePools
+from hexrun.stable_list.pools import PhasePools
 
 
 class Candidate(NamedTuple):

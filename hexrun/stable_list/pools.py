@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from hexrun.config_runtime import RuntimeConfig
-from hexrun.cycle_search import CycleSearch
+from hexrun.config.runtime import RuntimeConfig
+from hexrun.cycle.search import CycleSearch
 from hexrun.errors import ConfigError
 from hexrun.index import KDIndex
 

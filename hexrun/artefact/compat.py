@@ -18,9 +18,9 @@ import numpy as np
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.schema import REBUILD_HINT
 from hexrun.config import MODES, RuntimeConfig
-from hexrun.constraints import ConstraintMap
 from hexrun.errors import ArtefactValueError, ConstraintMismatchError
 from hexrun.index import KDIndex
+from hexrun.model.constraints import ConstraintMap
 
 SERVES = {"both": frozenset(MODES), "tips": frozenset({"tips"}),
           "orientation": frozenset({"orientation"})}

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexrun.constraints import ConstraintMap
 from hexrun.errors import CycleError
+from hexrun.model.constraints import ConstraintMap
 
 MIN_SAMPLES = 8
 """Fewest samples a cycle may have (matches the config's lower bound on ``gait.samples``)."""

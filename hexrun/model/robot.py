@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from hexrun.config import ConstraintConfig, HexstabConfig, StanceConfig
-from hexrun.constraints import ConstraintMap, Constraints
 from hexrun.errors import (
     ConfigError,
     JointLimitError,
@@ -16,6 +15,7 @@ from hexrun.errors import (
     ModelError,
     OutOfReachError,
 )
+from hexrun.model.constraints import ConstraintMap, Constraints
 from hexrun.model.kinematics import HexapodModel
 
 

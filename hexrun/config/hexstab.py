@@ -1,4 +1,5 @@
-"""Configuration: one TOML file (plus the URDF it names) describes a robot and its use.
+"""The robot-side tables of the config: one TOML file (plus the URDF it names) describes a
+robot and its use.
 
 Human-facing values carry their unit in the key (``_mm``, ``_deg``, ``_s``); the frozen
 dataclasses hold SI values ([m], [rad], [s]). Every problem is found before any is
@@ -13,17 +14,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hexrun.config_runtime import CANDIDATE_ORDERS as CANDIDATE_ORDERS
-from hexrun.config_runtime import MISMATCH_POLICIES as MISMATCH_POLICIES
-from hexrun.config_runtime import MODES as MODES
-from hexrun.config_runtime import RESUME_PHASES as RESUME_PHASES
-from hexrun.config_runtime import RUNTIME_KEYS as RUNTIME_KEYS
-from hexrun.config_runtime import RuntimeConfig as RuntimeConfig
-from hexrun.config_runtime import load_runtime_config as load_runtime_config
-from hexrun.config_runtime import read_runtime
-from hexrun.config_runtime import runtime_from_dict as runtime_from_dict
-from hexrun.config_table import Problems, Table, read_toml, unknown_keys
-from hexrun.config_table import check_fields as check_fields
+from hexrun.config.runtime import MODES, RUNTIME_KEYS, RuntimeConfig, read_runtime
+from hexrun.config.table import Problems, Table, read_toml, unknown_keys
 from hexrun.errors import ConfigError
 
 DEFAULT_MIN_MARGIN_MM = 5.0
@@ -58,7 +50,7 @@ class StanceConfig:
         foot_reach: horizontal distance of each nominal tip from its first joint [m].
         ik_seed: (joints_per_leg,) joint guess that picks the IK branch of the first leg;
             the other legs' follow it, mirrored where their joint axes are (see
-            :func:`hexrun.robot.ik_seeds`) [rad].
+            :func:`hexrun.model.robot.ik_seeds`) [rad].
         ik_seed_by_leg: (leg name, seed) pairs that replace that seed for these legs [rad].
     """
 

@@ -1,8 +1,8 @@
 """The gait-cycle sample nearest a configuration in joint space: over the whole cycle, or
 within a window of samples around a given one (a cheap search while the robot walks).
 
-Shared by the cycle tracker (:mod:`hexrun.tracking`) and the list's pools
-(:mod:`hexrun.phase_pools`).
+Shared by the cycle tracker (:mod:`hexrun.detect.tracker`) and the list's pools
+(:mod:`hexrun.stable_list.pools`).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``f_C^T(q, R_local_body)`` gives the foot tips in the local frame L and the body's roll
 and pitch about L. L shares B's origin and heading, with its x-y plane parallel to the
 ground, so ``tips_in_local = R_local_body @ tips_in_body``. At run time R_local_body
-comes from the IMU; for planning it is predicted from the model (:mod:`hexrun.support`).
+comes from the IMU; for planning it is predicted from the model (:mod:`hexrun.model.support`).
 
 T_constr = (outer cuboids D, Theta) and T_stable = (inner cuboids d, Theta); every
 cuboid is axis-aligned in L and centred on the leg's nominal tip position. A mode
@@ -20,38 +20,15 @@ import numpy as np
 
 from hexrun.config import MODES
 from hexrun.errors import ConfigError
+from hexrun.geometry import rotate_to_local
 from hexrun.model.kinematics import HexapodModel
-from hexrun.support import Support, SupportPredictor, concat_supports
+from hexrun.model.support import Support, SupportPredictor, concat_supports
 
 _CHUNK = 1024  # configurations per vectorised pass: keeps the temporaries in cache
 
 
-def rotation_local_body(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
-    """R_local_body = Ry(pitch) Rx(roll): (n,) [rad] -> (n, 3, 3)."""
-    r, p = np.asarray(roll, dtype=float), np.asarray(pitch, dtype=float)
-    cr, sr, cp, sp = np.cos(r), np.sin(r), np.cos(p), np.sin(p)
-    R = np.empty((*r.shape, 3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cp, sp * sr, sp * cr
-    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = 0.0, cr, -sr
-    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sp, cp * sr, cp * cr
-    return R
-
-
-def rotate_to_local(tips_in_body: np.ndarray, roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
-    """tips_in_local = R_local_body(roll, pitch) @ tips_in_body: (n, L, 3), (n,), (n,) [m, rad]."""
-    cr, sr = np.cos(roll)[:, None], np.sin(roll)[:, None]
-    cp, sp = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
-    x, y, z = tips_in_body[..., 0], tips_in_body[..., 1], tips_in_body[..., 2]
-    out = np.empty(tips_in_body.shape)
-    yz = sr * y + cr * z  # Rx(roll) then Ry(pitch)
-    out[..., 0] = cp * x + sp * yz
-    out[..., 1] = cr * y - sr * z
-    out[..., 2] = cp * yz - sp * x
-    return out
-
-
 class FacetStates(NamedTuple):
-    """f_C^T on every facet of a predicted batch (:mod:`hexrun.support`, rule 5).
+    """f_C^T on every facet of a predicted batch (:mod:`hexrun.model.support`, rule 5).
 
     Attributes:
         row: (m,) configuration of each facet, non-decreasing; every configuration has one

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hexrun.config_table import Problems, Table, read_toml, unknown_keys
+from hexrun.config.table import Problems, Table, read_toml, unknown_keys
 from hexrun.errors import ConfigError
 
 MODES = ("tips", "orientation", "both")
@@ -62,7 +62,7 @@ class RuntimeConfig:
         list_length: sets kept in the list A (the newest); bounds memory.
         list_pool_scale: the pools of P around each cycle sample reach this many times r
             (> 1), so that Algorithm 1's query costs the same whatever the size of P; 0: no
-            pools, the KD-tree answers every query (:mod:`hexrun.phase_pools`).
+            pools, the KD-tree answers every query (:mod:`hexrun.stable_list.pools`).
         list_pool_leaves: the most KD-tree leaves a pool holds (a bigger neighbourhood
             keeps a uniform random subset of them).
         plan_budget: time budget of one RRT-Connect call [s].
@@ -75,7 +75,7 @@ class RuntimeConfig:
             c_current -> c_stable when every state on it is valid (a deviation from the
             paper, which always plans; see docs/runtime.md).
         track_detection: also detect a slip by tracking the gait cycle (an extension:
-            :mod:`hexrun.tracking`, docs/runtime.md).
+            :mod:`hexrun.detect.tracker`, docs/runtime.md).
         track_travel: the tracking detector's limit on a supporting foot's motion against
             the other supporting feet (a change of distance between them) [m].
         track_speed: ... and on that change's rate [m/s].
@@ -98,9 +98,9 @@ class RuntimeConfig:
         shortcut_steps: shortcut attempts on a planned path.
         on_constraint_mismatch: "refuse" an artefact built for other constraints than the
             runtime's, or "use_artefact" (its constraints, its points in the runtime's
-            M_stable); see :mod:`hexrun.compat`.
+            M_stable); see :mod:`hexrun.artefact.compat`.
         estimate_ground: learn the ground plane (L) from the tilt the stance legs explain
-            (:mod:`hexrun.ground`); False keeps L level.
+            (:mod:`hexrun.detect.ground`); False keeps L level.
         ground_time_constant: time constant of the ground estimate [s].
         ground_rate_limit: fastest turn of the ground estimate [rad/s].
         ground_tilt_max: steepest ground the estimate takes [rad].

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.cycle_search import WINDOW, CycleSearch
+from hexrun.cycle.search import WINDOW, CycleSearch
 from hexrun.errors import ConfigError
 from hexrun.model.kinematics import HexapodModel
 

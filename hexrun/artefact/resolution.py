@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.constraints import ConstraintMap
+from hexrun.model.constraints import ConstraintMap
 
 
 class Resolution(NamedTuple):

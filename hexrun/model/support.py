@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hexrun.errors import ModelError
+from hexrun.geometry import roll_pitch_from_normal
 
 PLANE_TOL = 1e-9
 """[m] slack of the "on or above the plane" and "inside the triangle" tests."""
@@ -73,19 +74,6 @@ def concat_supports(parts: Sequence[Support]) -> Support:
     return Support(facet_row=rows, primary=primary, **fields)
 
 
-def roll_pitch_from_normal(normal_in_body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Roll and pitch [rad] of B about L from the ground normal seen in B.
-
-    With ``R_local_body = Ry(pitch) Rx(roll)`` the ground normal in B is
-    ``(-sin p, sin r cos p, cos r cos p)``: positive pitch is nose down, positive roll
-    is left side up.
-    """
-    n = normal_in_body
-    pitch = -np.arcsin(np.minimum(np.maximum(n[..., 0], -1.0), 1.0))
-    roll = np.arctan2(n[..., 1], n[..., 2])
-    return roll, pitch
-
-
 class SupportPredictor:
     """Vectorised resting-facet prediction for robots with L >= 3 legs.
 
@@ -114,7 +102,7 @@ class SupportPredictor:
        of 5; ties go to the first triple. It gives the single roll and pitch of a
        prediction (:class:`Support` ``roll``, ``pitch``).
 
-    Membership of M_constr and M_stable (:class:`hexrun.constraints.Constraints`) requires
+    Membership of M_constr and M_stable (:class:`hexrun.model.constraints.Constraints`) requires
     a supported configuration whose tips and angles meet the constraints on *every* facet,
     each with its own roll and pitch (``facet_roll``, ``facet_pitch``).
 

@@ -2,7 +2,7 @@
 
 The paper's local frame L is parallel to the ground. The IMU measures B's tilt against
 gravity, which is B's tilt about L only on level ground. While the robot walks stably, the
-support plane predicted from the joints (:mod:`hexrun.support`) says how B sits on the
+support plane predicted from the joints (:mod:`hexrun.model.support`) says how B sits on the
 ground, and the IMU says how B sits in the gravity-aligned heading frame H; together they
 give the ground's normal in H. :class:`GroundPlane` follows that normal slowly (a time
 constant and a rate limit), so a slope or a tilted IMU mount is learnt while a slip, which
@@ -16,24 +16,11 @@ import math
 
 import numpy as np
 
-
-def _rotate_to_h(roll: float, pitch: float, v: tuple[float, float, float]
-                 ) -> tuple[float, float, float]:
-    """R_HB v with R_HB = Ry(pitch) Rx(roll) (hexrun's convention, yaw dropped)."""
-    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    x, y, z = v
-    yz = sr * y + cr * z
-    return cp * x + sp * yz, cr * y - sr * z, cp * yz - sp * x
-
-
-def _rotate_to_b(roll: float, pitch: float, v: tuple[float, float, float]
-                 ) -> tuple[float, float, float]:
-    """R_HB^T v."""
-    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    x, y, z = v
-    xz = cp * x - sp * z
-    zz = sp * x + cp * z
-    return xz, cr * y + sr * zz, -sr * y + cr * zz
+from hexrun.geometry import (
+    roll_pitch_from_unit_normal,
+    rotate_vector_to_body,
+    rotate_vector_to_local,
+)
 
 
 class GroundPlane:
@@ -68,8 +55,8 @@ class GroundPlane:
         """B's roll and pitch about L [rad] from the IMU's roll and pitch about H [rad]."""
         if not self.enabled:
             return roll, pitch
-        n = _rotate_to_b(roll, pitch, self.normal_in_h)  # the ground's up, seen from B
-        return math.atan2(n[1], n[2]), -math.asin(max(-1.0, min(1.0, n[0])))
+        n = rotate_vector_to_body(roll, pitch, self.normal_in_h)  # the ground's up, seen from B
+        return roll_pitch_from_unit_normal(n)
 
     def ground_roll_pitch(self) -> tuple[float, float]:
         """The ground's tilt [rad]: the IMU roll and pitch of a body level on it."""
@@ -83,10 +70,10 @@ class GroundPlane:
         estimate is the one the robot stands on."""
         if not self.enabled:
             return
-        ref = _rotate_to_b(roll, pitch, self.normal_in_h)
+        ref = rotate_vector_to_body(roll, pitch, self.normal_in_h)
         k = int(np.argmax(facet_normals_in_body @ np.asarray(ref)))
         n = facet_normals_in_body[k]
-        sample = _rotate_to_h(roll, pitch, (float(n[0]), float(n[1]), float(n[2])))
+        sample = rotate_vector_to_local(roll, pitch, (float(n[0]), float(n[1]), float(n[2])))
         if not self.known:
             self.normal_in_h, self.known, self._t = self._clamp(sample), True, t
             self.updates += 1

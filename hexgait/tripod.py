@@ -24,11 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from hexgait.profiles import bump, min_jerk
 from hexrun.config import GaitConfig
+from hexrun.cycle.cycle import MIN_SAMPLES, Cycle
 from hexrun.errors import ConfigError, CycleError, KinematicsError
-from hexrun.robot import Robot
-from hexsim.gait.cycle import MIN_SAMPLES, Cycle
-from hexsim.gait.profiles import bump, min_jerk
+from hexrun.model.robot import Robot
 
 
 class TripodGait:

@@ -1,0 +1,124 @@
+"""Benchmark: a digest of the stabiliser's behaviour, to show a refactoring changed nothing.
+
+Run: ``python bench/behaviour_digest.py CONFIG ARTEFACT --out FOLDER`` (then again on the
+other code, and ``--compare A.json B.json``). It runs the quick closed-loop experiment on
+every library scenario under every condition with the sensor streams written as bags, then
+replays each bag through ``hexcache replay``. The digest hashes what the code decides:
+``runs.csv`` without its wall-time columns, every array of ``traces.npz``, ``plain.csv``,
+and each replay's ``events.jsonl`` and ``summary.json`` without the fields that measure the
+host (plan and call times). Two digests equal in every entry mean the same bytes.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+_WALL = ("plan_time", "wall_s", "call_time", "wall")  # host-dependent fields
+SCENARIOS = "plate,ice,hole,push,slope"
+CONDITIONS = "none,both,pid,both+pid"
+
+
+def _hexcache() -> list[str]:
+    return [str(Path(sys.executable).with_name("hexcache"))]
+
+
+def _wall(name: str) -> bool:
+    return any(w in name for w in _WALL)
+
+
+def _csv_digest(path: Path) -> str:
+    rows = list(csv.DictReader(io.StringIO(path.read_text(encoding="utf-8"))))
+    keep = [{k: v for k, v in r.items() if not _wall(k)} for r in rows]
+    return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()
+
+
+def _npz_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with np.load(path, allow_pickle=False) as z:
+        for name in sorted(z.files):
+            a = z[name]
+            h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def _strip(value: object) -> object:
+    if isinstance(value, dict):
+        return {k: _strip(v) for k, v in value.items() if not _wall(k)}
+    if isinstance(value, list):
+        return [_strip(v) for v in value]
+    return value
+
+
+def _json_lines_digest(path: Path) -> str:
+    lines = [_strip(json.loads(x)) for x in path.read_text(encoding="utf-8").splitlines() if x]
+    return hashlib.sha256(json.dumps(lines, sort_keys=True).encode()).hexdigest()
+
+
+def _json_digest(path: Path) -> str:
+    data = _strip(json.loads(path.read_text(encoding="utf-8")))
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def run(config: Path, artefact: Path, out: Path, plain_walk: float) -> dict[str, str]:
+    """Run the experiment and the replays into ``out``; the digest of every output."""
+    exp = out / "experiment"
+    subprocess.run([*_hexcache(), "experiment", str(config), "--artefact", str(artefact),
+                    "--out", str(exp), "--quick", "--scenario", SCENARIOS, "--conditions",
+                    CONDITIONS, "--bag", "mcap", "--plain-walk", str(plain_walk),
+                    "--jobs", "2"], check=True)
+    digest: dict[str, str] = {}
+    for folder in sorted(p for p in exp.iterdir() if p.is_dir()):
+        for name, fn in (("runs.csv", _csv_digest), ("plain.csv", _csv_digest),
+                         ("traces.npz", _npz_digest)):
+            if (folder / name).exists():
+                digest[f"{folder.name}/{name}"] = fn(folder / name)
+        for bag in sorted((folder / "bags").iterdir()) if (folder / "bags").exists() else []:
+            rep = out / "replay" / folder.name / bag.name
+            subprocess.run([*_hexcache(), "replay", str(config), "--artefact", str(artefact),
+                            "--bag", str(bag), "--out", str(rep), "--seed", "1000"],
+                           check=True, stdout=subprocess.DEVNULL)
+            digest[f"{folder.name}/replay/{bag.name}/events.jsonl"] = \
+                _json_lines_digest(rep / "events.jsonl")
+            digest[f"{folder.name}/replay/{bag.name}/summary.json"] = \
+                _json_digest(rep / "summary.json")
+    return digest
+
+
+def compare(a: Path, b: Path) -> int:
+    """Print the entries that differ; 0 when the two digests are equal."""
+    da, db = (json.loads(p.read_text(encoding="utf-8"))["digest"] for p in (a, b))
+    differ = sorted(k for k in set(da) | set(db) if da.get(k) != db.get(k))
+    for k in differ:
+        print(f"differs: {k}")
+    print(f"{len(da)} entries, {len(differ)} differ")
+    return 1 if differ else 0
+
+
+def main(argv: list[str]) -> int:
+    if argv[:1] == ["--compare"] and len(argv) == 3:
+        return compare(Path(argv[1]), Path(argv[2]))
+    if len(argv) < 4 or (argv[2] != "--out" and "--out" not in argv):
+        print("usage: behaviour_digest.py CONFIG ARTEFACT --out FOLDER [--plain-walk S] | "
+              "--compare A.json B.json")
+        return 2
+    config, artefact = Path(argv[0]), Path(argv[1])
+    out = Path(argv[argv.index("--out") + 1])
+    plain = float(argv[argv.index("--plain-walk") + 1]) if "--plain-walk" in argv else 5.0
+    digest = run(config, artefact, out, plain)
+    (out / "digest.json").write_text(json.dumps({"digest": digest}, indent=1) + "\n",
+                                     encoding="utf-8")
+    print(f"{len(digest)} entries -> {out / 'digest.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
