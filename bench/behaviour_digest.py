@@ -6,7 +6,9 @@ every library scenario under every condition with the sensor streams written as 
 replays each bag through ``hexcache replay``. The digest hashes what the code decides:
 ``runs.csv`` without its wall-time columns, every array of ``traces.npz``, ``plain.csv``,
 and each replay's ``events.jsonl`` and ``summary.json`` without the fields that measure the
-host (plan and call times). Two digests equal in every entry mean the same bytes.
+host (plan and call times) or the folder. The replays plan without a wall-time cap (a copy of
+the config with ``plan_budget_s = 60``), as the experiment's work compute model does, so that a
+loaded host plans as an idle one. Two digests equal in every entry mean the same bytes.
 """
 
 from __future__ import annotations
@@ -17,11 +19,12 @@ import io
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
 
-_WALL = ("plan_time", "wall_s", "call_time", "wall")  # host-dependent fields
+_WALL = ("plan_time", "wall_s", "call_time", "wall", "bag")  # host- and folder-dependent
 SCENARIOS = "plate,ice,hole,push,slope"
 CONDITIONS = "none,both,pid,both+pid"
 
@@ -68,9 +71,29 @@ def _json_digest(path: Path) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
+def _uncapped(config: Path, out: Path) -> Path:
+    """A copy of ``config`` in ``out`` whose planning has no wall-time cap (60 s): the
+    replays then plan the same on a loaded host, as the experiment's work compute model does."""
+    text = config.read_text(encoding="utf-8")
+    urdf = str((config.parent / tomllib.loads(text)["robot"]["urdf"]).resolve())
+    lines = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        if key == "urdf":
+            line = f"urdf = {json.dumps(urdf)}"
+        elif key == "plan_budget_s":
+            line = "plan_budget_s = 60.0"
+        lines.append(line)
+    path = out / "uncapped.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
 def run(config: Path, artefact: Path, out: Path, plain_walk: float) -> dict[str, str]:
     """Run the experiment and the replays into ``out``; the digest of every output."""
     exp = out / "experiment"
+    out.mkdir(parents=True, exist_ok=True)
+    replay_config = _uncapped(config, out)
     subprocess.run([*_hexcache(), "experiment", str(config), "--artefact", str(artefact),
                     "--out", str(exp), "--quick", "--scenario", SCENARIOS, "--conditions",
                     CONDITIONS, "--bag", "mcap", "--plain-walk", str(plain_walk),
@@ -83,8 +106,9 @@ def run(config: Path, artefact: Path, out: Path, plain_walk: float) -> dict[str,
                 digest[f"{folder.name}/{name}"] = fn(folder / name)
         for bag in sorted((folder / "bags").iterdir()) if (folder / "bags").exists() else []:
             rep = out / "replay" / folder.name / bag.name
-            subprocess.run([*_hexcache(), "replay", str(config), "--artefact", str(artefact),
-                            "--bag", str(bag), "--out", str(rep), "--seed", "1000"],
+            subprocess.run([*_hexcache(), "replay", str(replay_config), "--artefact",
+                            str(artefact),
+                            "--bag", str(bag), "--out", str(rep), "--seed", "1000", "--quiet"],
                            check=True, stdout=subprocess.DEVNULL)
             digest[f"{folder.name}/replay/{bag.name}/events.jsonl"] = \
                 _json_lines_digest(rep / "events.jsonl")
