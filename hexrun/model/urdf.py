@@ -158,6 +158,24 @@ def parse_urdf(text: str, base_link: str, foot_frames: list[str]) -> LegChainDat
         raise ModelError(f"URDF is not well-formed XML: {exc}") from exc
     if root.tag != "robot":
         raise ModelError(f"URDF root element is <{root.tag}>, expected <robot>")
+    links, joints, by_child = _links_and_joints(root)
+    if base_link not in links:
+        raise ModelError(f"URDF has no link '{base_link}' (links: {', '.join(sorted(links))})")
+    chains = _leg_chains(links, joints, by_child, base_link, foot_frames)
+    names, origin_xyz, origin_R, axis, tip_xyz, limits, moving_frame_of = _chain_arrays(chains)
+    link_mass, link_com, base_mass, base_com = _welded_masses(
+        links, by_child, moving_frame_of, base_link, origin_xyz.shape[:2])
+    return LegChainData(
+        joint_names=tuple(names), origin_xyz=origin_xyz, origin_R=origin_R, axis=axis,
+        tip_xyz=tip_xyz, lower=limits[0].copy(), upper=limits[1].copy(),
+        velocity=limits[2].copy(), link_mass=link_mass,
+        link_com=link_com, base_mass=base_mass, base_com=base_com,
+    )
+
+
+def _links_and_joints(root: ET.Element
+                      ) -> tuple[dict[str, _Inertial], list[_Joint], dict[str, _Joint]]:
+    """The links (name -> inertial), the joints and each link's parent joint."""
     links = {}
     for link in root.findall("link"):
         name = link.get("name")
@@ -173,8 +191,12 @@ def parse_urdf(text: str, base_link: str, foot_frames: list[str]) -> LegChainDat
         if j.child in by_child:
             raise ModelError(f"URDF link '{j.child}' has two parent joints")
         by_child[j.child] = j
-    if base_link not in links:
-        raise ModelError(f"URDF has no link '{base_link}' (links: {', '.join(sorted(links))})")
+    return links, joints, by_child
+
+
+def _leg_chains(links: dict[str, _Inertial], joints: list[_Joint], by_child: dict[str, _Joint],
+                base_link: str, foot_frames: list[str]) -> list[list[_Joint]]:
+    """Each foot's joints from the base out; every leg with its own, equally long chain."""
 
     def path_to_base(link: str) -> list[_Joint]:
         path: list[_Joint] = []
@@ -205,7 +227,17 @@ def parse_urdf(text: str, base_link: str, foot_frames: list[str]) -> LegChainDat
         raise ModelError(f"URDF has moving joints outside the legs: {', '.join(stray)}")
     if len(leg_joints) != L * J:
         raise ModelError("legs share moving joints; each leg needs its own chain from the base")
+    return chains
 
+
+def _chain_arrays(chains: list[list[_Joint]]) -> tuple[
+        list[str], np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+        dict[str, tuple[int, int, np.ndarray, np.ndarray]]]:
+    """The chains as arrays (see :class:`LegChainData`), fixed joints folded into the next
+    moving joint's origin; also the (leg, joint) whose child frame each moving joint's child
+    link is."""
+    L = len(chains)
+    J = sum(j.kind in _MOVING for j in chains[0])
     origin_xyz = np.zeros((L, J, 3))
     origin_R = np.zeros((L, J, 3, 3))
     axis = np.zeros((L, J, 3))
@@ -229,15 +261,22 @@ def parse_urdf(text: str, base_link: str, foot_frames: list[str]) -> LegChainDat
             else:
                 T_p, T_R = p, R
         tip_xyz[leg] = T_p
+    return names, origin_xyz, origin_R, axis, tip_xyz, limits, moving_frame_of
 
-    # Mass: weld every link to its nearest moving ancestor (or the base).
-    link_mass = np.zeros((L, J))
-    link_moment = np.zeros((L, J, 3))
+
+def _welded_masses(links: dict[str, _Inertial], by_child: dict[str, _Joint],
+                   moving_frame_of: dict[str, tuple[int, int, np.ndarray, np.ndarray]],
+                   base_link: str, shape: tuple[int, ...]
+                   ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """Every link's mass welded to its nearest moving ancestor (or the base): the (L, J)
+    masses [kg] and (L, J, 3) centres [m] per moving joint, the base's mass and centre."""
+    link_mass = np.zeros(shape)
+    link_moment = np.zeros((*shape, 3))
     base_mass, base_moment = 0.0, np.zeros(3)
     for name, inertial in links.items():
         if inertial.mass == 0.0:
             continue
-        p, R, link = inertial.com.copy(), np.eye(3), name
+        p, link = inertial.com.copy(), name
         while link != base_link and link not in moving_frame_of:
             if link not in by_child:
                 raise ModelError(f"URDF link '{link}' is not connected to base link '{base_link}'")
@@ -258,9 +297,4 @@ def parse_urdf(text: str, base_link: str, foot_frames: list[str]) -> LegChainDat
     base_com = base_moment / base_mass if base_mass > 0 else np.zeros(3)
     if base_mass + float(link_mass.sum()) <= 0:
         raise ModelError("URDF has no mass: a centre of mass is needed for the support plane")
-    return LegChainData(
-        joint_names=tuple(names), origin_xyz=origin_xyz, origin_R=origin_R, axis=axis,
-        tip_xyz=tip_xyz, lower=limits[0].copy(), upper=limits[1].copy(),
-        velocity=limits[2].copy(), link_mass=link_mass,
-        link_com=link_com, base_mass=base_mass, base_com=base_com,
-    )
+    return link_mass, link_com, base_mass, base_com
