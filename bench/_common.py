@@ -1,4 +1,10 @@
-"""Shared helpers for the benchmark scripts: timing, machine facts, atomic JSON output."""
+"""Shared helpers for the benchmark scripts: the command line, timing, machine facts, output.
+
+Every script is a typer app made by :func:`bench_app` with the common arguments below
+(``CONFIG``, ``ARTEFACT``, ``--out FOLDER``) and writes its JSON through :func:`write_json`.
+A run writes to ``artifacts/bench/`` (ignored by git) unless ``--out`` says otherwise;
+``bench/results/`` holds the reference run's outputs, which docs/measurements.md tabulates.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +16,44 @@ import statistics
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-RESULTS = Path(__file__).resolve().parent / "results"
+import typer
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS = REPO / "bench" / "results"  # the reference run's outputs (committed)
+OUT = REPO / "artifacts" / "bench"  # where a run writes by default (ignored by git)
+CONFIG = REPO / "configs" / "phantomx_tripod.toml"
+ARTEFACT = REPO / "artifacts" / "phantomx_tripod.h5"
+
+ConfigArg = Annotated[Path, typer.Argument(
+    metavar="CONFIG", help="The robot's config (default configs/phantomx_tripod.toml).",
+    exists=True, dir_okay=False, show_default=False)]
+ArtefactArg = Annotated[Path, typer.Argument(
+    metavar="ARTEFACT", help="The artefact (default artifacts/phantomx_tripod.h5).",
+    dir_okay=False, show_default=False)]
+OutOption = Annotated[Path, typer.Option(
+    "--out", help="Folder the JSON is written to (default artifacts/bench/).", file_okay=False,
+    show_default=False)]
+
+
+class _BenchApp(typer.Typer):
+    """A typer app whose command's help is the app's (the script's docstring)."""
+
+    def command(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs.setdefault("help", self.info.help)
+        return super().command(*args, **kwargs)
+
+
+def bench_app(doc: str | None) -> typer.Typer:
+    """The typer app of a benchmark script, its help the module docstring's first paragraph.
+
+    A script declares its one command with ``@app.command()`` taking the common arguments
+    (``config_path: ConfigArg = CONFIG``, ``artefact: ArtefactArg = ARTEFACT``,
+    ``out: OutOption = OUT``) as it needs them, and ends with ``app()``.
+    """
+    return _BenchApp(help=(doc or "").split("\n\n")[0], add_completion=False,
+                     pretty_exceptions_enable=False, rich_markup_mode=None)
 
 
 def machine() -> dict[str, Any]:
@@ -42,15 +83,16 @@ def per_call_us(fn: Callable[[], object], calls: int, repeats: int = 5) -> dict[
     return {"median_us": statistics.median(runs), "min_us": min(runs), "max_us": max(runs)}
 
 
-def write_json(name: str | Path, payload: dict[str, Any], *, merge: bool = False) -> Path:
-    """Write ``bench/results/NAME`` (or the path ``name``) atomically: a temporary file in
-    the same folder, then ``os.replace``. Every benchmark writes its results through this.
+def write_json(out: Path, name: str, payload: dict[str, Any], *, merge: bool = False) -> Path:
+    """Write ``out/name`` atomically: a temporary file in the same folder, then
+    ``os.replace``. Every benchmark writes its results through this.
 
     Args:
+        out: the run's output folder (``--out``), made if missing.
         merge: update the sections already in the file instead of replacing it (a run of
             some sections keeps the others).
     """
-    path = Path(name) if isinstance(name, Path) else RESULTS / name
+    path = Path(out) / name
     path.parent.mkdir(parents=True, exist_ok=True)
     if merge and path.exists():
         with contextlib.suppress(ValueError):  # a damaged file is replaced whole

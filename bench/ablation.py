@@ -9,22 +9,30 @@ were chosen (``--trials 3,4``); the reported protocol's trials are 0-2 (the defa
 
 Run::
 
-    python bench/ablation.py                       # plate, trials 0-2 (about 4 min)
+    python bench/ablation.py [CONFIG ARTEFACT]     # plate, trials 0-2 (about 4 min)
     python bench/ablation.py --scenario hole --trials 3,4
 
-It writes ``bench/results/ablation_SCENARIO.json`` and prints a markdown table.
+It writes ``ablation_SCENARIO.json`` into ``--out`` (default ``artifacts/bench/``) and prints
+a markdown table.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 from dataclasses import replace
-from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
+import typer
+from _common import (
+    ARTEFACT,
+    CONFIG,
+    OUT,
+    ArtefactArg,
+    ConfigArg,
+    OutOption,
+    bench_app,
+    machine,
+    write_json,
+)
 
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
@@ -33,10 +41,6 @@ from hexsim.experiment import setup_for, world_from_config
 from hexsim.experiment.metrics import mean_finite, median_finite
 from hexsim.experiment.protocol import run_trials
 from hexsim.experiment.trial import Trial, trial_offset, trial_seed
-
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
-ARTEFACT = ROOT / "artifacts" / "phantomx_tripod.h5"
 
 VARIANTS: list[tuple[str, dict[str, Any]]] = [
     ("hexrun (every extension)", {}),
@@ -55,19 +59,24 @@ KEYS = ("sigma_roll_deg", "sigma_pitch_deg", "peak_roll_deg", "peak_pitch_deg",
         "tilt_at_resume_deg")
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenario", default="plate")
-    ap.add_argument("--trials", default="0,1,2", help="comma-separated trial numbers")
-    ap.add_argument("--conditions", default="both", help="e.g. both,both+pid")
-    ap.add_argument("--jobs", type=int, default=2)
-    args = ap.parse_args()
-    trials = [int(t) for t in args.trials.split(",")]
-    conditions = args.conditions.split(",")
-    config = load_config(CONFIG)
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
+         scenario: Annotated[str, typer.Option(help="A scenario of the library.")] = "plate",
+         trials_: Annotated[str, typer.Option("--trials",
+                                              help="Comma-separated trial numbers.")] = "0,1,2",
+         conditions_: Annotated[str, typer.Option("--conditions",
+                                                  help="E.g. both,both+pid.")] = "both",
+         jobs: Annotated[int, typer.Option(help="Worker processes.")] = 2,
+         out: OutOption = OUT) -> None:
+    trials = [int(t) for t in trials_.split(",")]
+    conditions = conditions_.split(",")
+    config = load_config(config_path)
     world = world_from_config(config)
-    base = setup_for(config, build_robot(config), load(ARTEFACT),
-                     scenario=world.scenario(args.scenario)).with_footholds()
+    base = setup_for(config, build_robot(config), load(artefact),
+                     scenario=world.scenario(scenario)).with_footholds()
     rows: list[dict[str, Any]] = []
     setups = [replace(base, config=replace(config, runtime=replace(config.runtime, **changes)))
               for _, changes in VARIANTS]
@@ -75,7 +84,7 @@ def main() -> int:
     runs = [(v, Trial(leg, c, trial=k, seed=trial_seed(k), offset=trial_offset(k, stride)))
             for v in range(len(VARIANTS)) for c in conditions for leg in config.robot.legs
             for k in trials]
-    outcomes, _ = run_trials(setups, runs, args.jobs)
+    outcomes, _ = run_trials(setups, runs, jobs)
     print("| variant | condition | sigma roll / pitch | peak roll / pitch | rms tilt | t_rec | "
           "executed / planning per slip | tilt at resume | detection travel (median) |")
     print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
@@ -94,13 +103,12 @@ def main() -> int:
                   f"{m['rms_tilt_deg']:.2f} | {m['t_rec_s']:.2f} s | "
                   f"{m['executed_per_recovery']:.2f} / {m['attempts_per_recovery']:.2f} | "
                   f"{m['tilt_at_resume_deg']:.2f} | {travel:.0f} mm |", flush=True)
-    path = write_json(f"ablation_{args.scenario}.json", {
-        "what": f"scenario {args.scenario}, trials {trials}, conditions {conditions}, every "
+    path = write_json(out, f"ablation_{scenario}.json", {
+        "what": f"scenario {scenario}, trials {trials}, conditions {conditions}, every "
                 "leg; means over runs (detection travel: median)",
         "machine": machine(), "rows": rows})
     print(f"-> {path}")
-    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    app()

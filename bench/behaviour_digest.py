@@ -1,12 +1,13 @@
 """Benchmark: a digest of the stabiliser's behaviour, to show a refactoring changed nothing.
 
-Run: ``python bench/behaviour_digest.py CONFIG ARTEFACT --out FOLDER`` (then again on the
-other code, and ``--compare A.json B.json``). It runs the quick closed-loop experiment on
-every library scenario under every condition with the sensor streams written as bags, then
-replays each bag through ``hexcache replay``. The digest hashes what the code decides:
-``runs.csv`` without its wall-time columns, every array of ``traces.npz``, ``plain.csv``,
-and each replay's ``events.jsonl`` and ``summary.json`` without the fields that measure the
-host (plan and call times). Two digests equal in every entry mean the same bytes.
+Run: ``python bench/behaviour_digest.py CONFIG ARTEFACT --out FOLDER [--plain-walk S]`` (then
+again on the other code into another folder, and ``--compare A.json B.json``). It runs the
+quick closed-loop experiment on every library scenario under every condition with the sensor
+streams written as bags, then replays each bag through ``hexcache replay``. The digest hashes
+what the code decides: ``runs.csv`` without its wall-time columns, every array of
+``traces.npz``, ``plain.csv``, and each replay's ``events.jsonl`` and ``summary.json``
+without the fields that measure the host (plan and call times). Two digests equal in every
+entry mean the same bytes.
 """
 
 from __future__ import annotations
@@ -18,8 +19,11 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+import typer
+from _common import CONFIG, ConfigArg, bench_app, write_json
 
 _WALL = ("plan_time", "wall_s", "call_time", "wall")  # host-dependent fields
 SCENARIOS = "plate,ice,hole,push,slope"
@@ -103,22 +107,30 @@ def compare(a: Path, b: Path) -> int:
     return 1 if differ else 0
 
 
-def main(argv: list[str]) -> int:
-    if argv[:1] == ["--compare"] and len(argv) == 3:
-        return compare(Path(argv[1]), Path(argv[2]))
-    if len(argv) < 4 or (argv[2] != "--out" and "--out" not in argv):
-        print("usage: behaviour_digest.py CONFIG ARTEFACT --out FOLDER [--plain-walk S] | "
-              "--compare A.json B.json")
-        return 2
-    config, artefact = Path(argv[0]), Path(argv[1])
-    out = Path(argv[argv.index("--out") + 1])
-    plain = float(argv[argv.index("--plain-walk") + 1]) if "--plain-walk" in argv else 5.0
-    digest = run(config, artefact, out, plain)
-    (out / "digest.json").write_text(json.dumps({"digest": digest}, indent=1) + "\n",
-                                     encoding="utf-8")
-    print(f"{len(digest)} entries -> {out / 'digest.json'}")
-    return 0
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(config: ConfigArg = CONFIG,
+         artefact: Annotated[Path | None, typer.Argument(
+             metavar="ARTEFACT", dir_okay=False, show_default=False,
+             help="The artefact the experiment and the replays use.")] = None,
+         out: Annotated[Path | None, typer.Option(
+             metavar="FOLDER", file_okay=False, show_default=False,
+             help="Folder of this run's outputs and its digest.json.")] = None,
+         plain_walk: Annotated[float, typer.Option(
+             metavar="S", help="Seconds of plain walking per condition.")] = 5.0,
+         compare_: Annotated[tuple[Path, Path] | None, typer.Option(
+             "--compare", metavar="A.json B.json",
+             help="Compare two digests instead (exit 1 when they differ).")] = None) -> None:
+    if compare_ is not None:
+        raise typer.Exit(compare(*compare_))
+    if artefact is None or out is None:
+        raise typer.BadParameter("give CONFIG ARTEFACT --out FOLDER, or --compare A B")
+    digest = run(config, artefact, out, plain_walk)
+    path = write_json(out, "digest.json", {"digest": digest})
+    print(f"{len(digest)} entries -> {path}")
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    app()

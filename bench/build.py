@@ -1,6 +1,7 @@
 """Benchmark: hexcache build time, nodes/s, the compiled kernel, rejection baseline, big caches.
 
-Run: ``python bench/build.py [--quick]``. Prints a table and writes ``bench/results/build.json``.
+Run: ``python bench/build.py [--quick] [--out FOLDER]``. Prints a table and writes ``build.json``
+(into ``artifacts/bench/`` by default).
 Targets (issue #14), side by side in this one run on the 2-core machine:
 
 - default build (48 seeds x 500 nodes, 2 jobs) <= 10 s, numba's compile included (a fresh
@@ -32,10 +33,11 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np
+from typing import Annotated
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
+import numpy as np
+import typer
+from _common import OUT, OutOption, bench_app, machine, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
@@ -120,7 +122,12 @@ def _show(row: dict) -> None:
           f"(+ workers {row['peak_rss_worker_mb']:.0f} MB)", flush=True)
 
 
-def main(quick: bool = False) -> dict:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(quick: Annotated[bool, typer.Option(help="Smaller builds (8 x 100, 48 x 2,000).")]
+         = False, out: OutOption = OUT) -> dict:
     seeds, nodes = (8, 100) if quick else (48, 500)
     million = (48, 2000) if quick else (400, 2500)
     plan = [  # (seeds, nodes, jobs, checks, cold)
@@ -176,9 +183,9 @@ def main(quick: bool = False) -> dict:
     print(f"{big['n_points']:,d}-point cache: {big['process_wall_s']:.0f} s (target 600 s)")
     payload = {"machine": machine(), "load_average_at_start": load_at_start, "quick": quick,
                "rows": rows, "baseline": base, "summary": summary}
-    print(f"wrote {write_json('build.json', payload)}")
+    print(f"wrote {write_json(out, 'build.json', payload)}")
     return payload
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv[1:])
+    app()

@@ -8,24 +8,30 @@ measures them: it runs slip episodes of condition ``both`` (plate scenario, ever
 without planning per kind, and fits the attempts' time (median of time minus a per-state
 slope, the slope by least absolute deviations over a grid). Run it on a quiet machine::
 
-    python bench/compute_cost.py
+    python bench/compute_cost.py [CONFIG ARTEFACT] [--out FOLDER]
 
-It writes ``bench/results/compute_cost.json``; the defaults of ``ComputeModel`` are its
-figures, rounded.
+It writes ``compute_cost.json`` (into ``artifacts/bench/`` by default); the defaults of
+``ComputeModel`` are its figures, rounded.
 """
 
 from __future__ import annotations
 
 import statistics
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
+from _common import (
+    ARTEFACT,
+    CONFIG,
+    OUT,
+    ArtefactArg,
+    ConfigArg,
+    OutOption,
+    bench_app,
+    machine,
+    write_json,
+)
 
 import hexrun.stabiliser as stabiliser
 from hexrun.artefact.reader import load
@@ -34,7 +40,6 @@ from hexrun.model.robot import build_robot
 from hexsim.experiment import Trial, run_episode, setup_for
 from hexsim.experiment.trial import trial_offset, trial_seed
 
-ROOT = Path(__file__).resolve().parents[1]
 CALLS: dict[str, list[tuple[float, int, int]]] = {"on_joints": [], "on_imu": []}
 
 
@@ -53,10 +58,14 @@ def _timed(name: str) -> Any:
     return call
 
 
-def main() -> int:
-    config = load_config(ROOT / "configs" / "phantomx_tripod.toml")
-    setup = setup_for(config, build_robot(config),
-                      load(ROOT / "artifacts" / "phantomx_tripod.h5")).with_footholds()
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
+         out_folder: OutOption = OUT) -> None:
+    config = load_config(config_path)
+    setup = setup_for(config, build_robot(config), load(artefact)).with_footholds()
     for name in CALLS:
         setattr(stabiliser.Stabiliser, name, _timed(name))
     for leg in config.robot.legs:
@@ -81,9 +90,8 @@ def main() -> int:
     print(f"joint call {out['joint_call_us']:.0f} us, IMU call {out['imu_call_us']:.0f} us, "
           f"attempt {out['attempt_us']:.0f} us + {out['state_us']:.2f} us/state "
           f"({len(att)} attempts)")
-    print(f"-> {write_json('compute_cost.json', out)}")
-    return 0
+    print(f"-> {write_json(out_folder, 'compute_cost.json', out)}")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    app()

@@ -1,8 +1,8 @@
 """Benchmark: membership of M_constr / M_stable, batched and single calls, one core.
 
-Run: ``python bench/constraints.py [CONFIG]``. Prints a table and writes
-``bench/results/constraints.json``. Targets (issue #2): >= 100,000 configurations/s
-batched and <= 20 us per single call.
+Run: ``python bench/constraints.py [CONFIG] [--out FOLDER]``. Prints a table and writes
+``constraints.json`` (into ``artifacts/bench/`` by default). Targets (issue #2): >= 100,000
+configurations/s batched and <= 20 us per single call.
 
 Two kinds of membership are measured:
 - *predicted*: orientation predicted from the model's support plane (planning, the
@@ -13,23 +13,20 @@ Two kinds of membership are measured:
 from __future__ import annotations
 
 import os
-import sys
-from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, per_call_us, write_json
+from _common import CONFIG, OUT, ConfigArg, OutOption, bench_app, machine, per_call_us, write_json
 
 from hexrun import build_robot, load_config
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
+app = bench_app(__doc__)
 
 
-def main(config_path: str | Path = DEFAULT_CONFIG) -> dict:
+@app.command()
+def main(config_path: ConfigArg = CONFIG, out: OutOption = OUT) -> dict:
     robot = build_robot(load_config(config_path))
     cmap = robot.cmap
     rng = np.random.default_rng(0)
@@ -76,10 +73,10 @@ def main(config_path: str | Path = DEFAULT_CONFIG) -> dict:
     print(f"\nbatched (predicted) {batched:,.0f} configs/s (target >= 100,000); "
           f"single measured call {single:.1f} us (target <= 20)")
     payload = {"machine": machine(), "config": str(config_path), "rows": rows, "summary": summary}
-    path = write_json("constraints.json", payload)
+    path = write_json(out, "constraints.json", payload)
     print(f"wrote {path}")
     return payload
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    app()

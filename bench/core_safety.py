@@ -1,7 +1,8 @@
 """Benchmark: hexrun's core safety (issue 12, items 2, 3 and 5) on the default cache.
 
-Run: ``python bench/core_safety.py [--artefact FILE] [--quick]``. Writes
-``bench/results/core_safety.json``. Synthetic sensor streams (``bench/_slope_streams.py``):
+Run: ``python bench/core_safety.py [ARTEFACT] [--quick] [--out FOLDER]``. Writes
+``core_safety.json`` (into ``artifacts/bench/`` by default). Synthetic sensor streams
+(``hexsim.synthetic.slope_streams``):
 the gait cycle's joints at 35 Hz, an IMU at 100 Hz seeing the body on tilted ground, with
 0.1 deg of IMU noise.
 
@@ -26,25 +27,23 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import tempfile
 import time
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
+import typer
+from _common import ARTEFACT, OUT, ArtefactArg, OutOption, bench_app, machine, write_json
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _sensor_streams as ss
-import _slope_streams as sl
-from _common import machine, write_json
+import hexsim.synthetic.sensor_streams as ss
+import hexsim.synthetic.slope_streams as sl
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_ARTEFACT = ROOT / "artifacts" / "phantomx_tripod.h5"
 CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
 NOISE = math.radians(0.1)  # [rad] IMU noise
 
@@ -218,7 +217,13 @@ def mismatch() -> dict[str, Any]:
             "refused": bool(message), "message": message}
 
 
-def main(artefact: Path, quick: bool) -> dict[str, Any]:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(artefact: ArtefactArg = ARTEFACT,
+         quick: Annotated[bool, typer.Option(help="Shorter walks, fewer slips.")] = False,
+         out: OutOption = OUT) -> dict[str, Any]:
     from hexrun.artefact.reader import load
 
     mismatched = mismatch()  # first: it builds a cache, in workers forked from this process,
@@ -233,11 +238,9 @@ def main(artefact: Path, quick: bool) -> dict[str, Any]:
         "planning_work": planning_work(cache, 40 if quick else 120),
         "mismatch": mismatched,
     }
-    print(f"wrote {write_json('core_safety.json', payload)}")
+    print(f"wrote {write_json(out, 'core_safety.json', payload)}")
     return payload
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    path = Path(args[args.index("--artefact") + 1]) if "--artefact" in args else DEFAULT_ARTEFACT
-    main(path, "--quick" in args)
+    app()

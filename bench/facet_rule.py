@@ -1,7 +1,7 @@
 """Benchmark: what the every-facet rule and the stability-margin default change (issue 12, item 1).
 
-Run: ``python bench/facet_rule.py [--before REV] [--repeats N] [--quick]``. Writes
-``bench/results/facet_rule.json``.
+Run: ``python bench/facet_rule.py [--before REV] [--repeats N] [--quick] [--out FOLDER]``.
+Writes ``facet_rule.json`` (into ``artifacts/bench/`` by default).
 
 1. *Before and after, side by side.* The default cache is built twice in one run, each in a
    fresh subprocess with two workers, alternately ``N`` times (default 5; medians): by the
@@ -37,10 +37,11 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np
+from typing import Annotated
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
+import numpy as np
+import typer
+from _common import OUT, OutOption, bench_app, machine, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 MARGINS_MM = (0.0, 1.0, 2.0, 5.0, 10.0, 20.0)
@@ -86,7 +87,16 @@ def per_config_us(fn: Callable[[np.ndarray], object], Q: np.ndarray, repeats: in
     return float(np.median(runs))
 
 
-def main(before: str, quick: bool, count_deg: float, repeats: int) -> dict:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(before: Annotated[str, typer.Option(help="The revision to compare with.")] = "main",
+         quick: Annotated[bool, typer.Option(help="Smaller caches (12 x 200).")] = False,
+         count_deg: Annotated[float, typer.Option(help="The servo's resolution [deg].")]
+         = 300 / 1024,
+         repeats: Annotated[int, typer.Option(help="Alternating builds per side.")] = 5,
+         out: OutOption = OUT) -> dict:
     from hexrun.artefact.reader import load
     from hexrun.model.constraints import ConstraintMap
 
@@ -176,13 +186,9 @@ def main(before: str, quick: bool, count_deg: float, repeats: int) -> dict:
           f"(x{us_new / us_old:.2f})")
     print(f"cycle's least margin {cyc.min() * 1000:.0f} mm; half a {count_deg:g} deg count on "
           f"each joint of a leg moves its tip up to {tip_err * 1000:.1f} mm")
-    print(f"wrote {write_json('facet_rule.json', payload)}")
+    print(f"wrote {write_json(out, 'facet_rule.json', payload)}")
     return payload
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    rev = args[args.index("--before") + 1] if "--before" in args else "main"
-    count = float(args[args.index("--count-deg") + 1]) if "--count-deg" in args else 300 / 1024
-    reps = int(args[args.index("--repeats") + 1]) if "--repeats" in args else 5
-    main(rev, "--quick" in args, count, reps)
+    app()

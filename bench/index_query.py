@@ -1,9 +1,9 @@
 """Benchmark: radius queries of hexrun.index.KDIndex against scipy's cKDTree, one core.
 
-Run: ``python bench/index_query.py [--artefact FILE] [--queries N] [--rounds R]``. Prints a
-table and writes ``bench/results/index.json``. Target: median <= 30 us per query on the
-default cloud (N = 24,000, r = 0.15 rad, x near the gait cycle); it should stay reasonable at
-N = 100,000.
+Run: ``python bench/index_query.py [ARTEFACT] [--queries N] [--rounds R] [--out FOLDER]``.
+Prints a table and writes ``index.json`` (into ``artifacts/bench/`` by default). Target:
+median <= 30 us per query on the default cloud (N = 24,000, r = 0.15 rad, x near the gait
+cycle); it should stay reasonable at N = 100,000.
 
 Clouds: the point cloud P and the gait cycle of the artefact (default: the README's
 ``artifacts/phantomx_tripod.h5``, built by ``hexcache build configs/phantomx_tripod.toml --out
@@ -16,7 +16,6 @@ processes hits both alike. Every answer of the index is also checked against a l
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -25,15 +24,24 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np
-from scipy.spatial import cKDTree
+from typing import Annotated
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, per_call_us, write_json
+import numpy as np
+import typer
+from _common import (
+    ARTEFACT,
+    OUT,
+    ArtefactArg,
+    OutOption,
+    bench_app,
+    machine,
+    per_call_us,
+    write_json,
+)
+from scipy.spatial import cKDTree
 
 from hexrun.index import KDIndex
 
-DEFAULT_ARTEFACT = Path(__file__).resolve().parents[1] / "artifacts" / "phantomx_tripod.h5"
 RADII = (0.1, 0.15, 0.25)
 BIG_N = 100_000
 
@@ -127,19 +135,21 @@ def bench_cloud(name: str, points: np.ndarray, cycle: np.ndarray, n_queries: int
     return rows
 
 
-def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--artefact", type=Path, default=DEFAULT_ARTEFACT)
-    parser.add_argument("--queries", type=int, default=2000)
-    parser.add_argument("--rounds", type=int, default=5)
-    args = parser.parse_args(argv)
-    points, cycle, source = load_cloud(args.artefact)
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(artefact: ArtefactArg = ARTEFACT,
+         queries: Annotated[int, typer.Option(help="Queries per cloud and radius.")] = 2000,
+         rounds: Annotated[int, typer.Option(help="Alternating rounds of the methods.")] = 5,
+         out: OutOption = OUT) -> dict:
+    points, cycle, source = load_cloud(artefact)
     load_before = os.getloadavg()
-    rows = bench_cloud("default", points, cycle, args.queries, args.rounds)
-    rows += bench_cloud("jittered copies", jittered(points, BIG_N), cycle, args.queries,
-                        args.rounds)
+    rows = bench_cloud("default", points, cycle, queries, rounds)
+    rows += bench_cloud("jittered copies", jittered(points, BIG_N), cycle, queries,
+                        rounds)
     payload = {"benchmark": "index_query", "machine": machine(), "source": source,
-               "queries": args.queries, "rounds": args.rounds, "query_noise_rad": 0.02,
+               "queries": queries, "rounds": rounds, "query_noise_rad": 0.02,
                "loadavg_before": load_before, "loadavg_after": os.getloadavg(),
                "target": "median <= 30 us at N = 24,000, r = 0.15", "rows": rows}
     header = (f"{'cloud':16s} {'N':>7s} {'r':>5s} {'hits':>6s} {'kd med':>7s} {'kd p99':>7s} "
@@ -154,10 +164,10 @@ def main(argv: list[str] | None = None) -> dict:
               f"{row['ckdtree']['median_us']:8.1f} {row['ckdtree']['p99_us']:8.1f} "
               f"{row['speedup_vs_ckdtree']:8.2f} {row['exact_recheck_rate']:7.3f} "
               f"{row['load']['median_ms']:7.1f} {'yes' if row['correct'] else 'NO'}")
-    path = write_json("index.json", payload)
+    path = write_json(out, "index.json", payload)
     print(f"wrote {path}")
     return payload
 
 
 if __name__ == "__main__":
-    main()
+    app()

@@ -11,27 +11,23 @@ and the PID has to level it. For every (kp, ki) on a grid we measure
 The chosen gains minimise IAE among the grid points whose doubled gains still walk without
 oscillating (sigma at 2x gains below 2x the open-loop walk's): a gain margin of 2.
 
-Run: ``python bench/pid_tuning.py`` (about a minute); writes bench/results/pid_tuning.json.
+Run: ``python bench/pid_tuning.py [CONFIG] [--out FOLDER]`` (about a minute); writes
+``pid_tuning.json`` (into ``artifacts/bench/`` by default).
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import write_json
+from _common import CONFIG, OUT, ConfigArg, OutOption, bench_app, write_json
 
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.control import PidConfig
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
 
-ROOT = Path(__file__).resolve().parents[1]
 BIAS = (math.radians(3.0), math.radians(3.0))
 WALK_S = 8.0
 
@@ -46,8 +42,12 @@ def measure(setup: Setup, pid: PidConfig, condition: str = "pid") -> tuple[float
     return iae, np.degrees(ep.truth[last, 1:]).std(axis=0)
 
 
-def main() -> int:
-    config = load_config(ROOT / "configs" / "phantomx_tripod.toml")
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(config_path: ConfigArg = CONFIG, out_folder: OutOption = OUT) -> None:
+    config = load_config(config_path)
     setup = setup_for(config, build_robot(config), None)  # the config's world
     _, sigma_open = measure(setup, PidConfig(kp=0.0, ki=0.0), "none")
     iae_open, _ = measure(setup, PidConfig(kp=0.0, ki=0.0, bias=BIAS))
@@ -66,11 +66,10 @@ def main() -> int:
     best = min((r for r in rows if r["margin_ok"]), key=lambda r: r["iae_deg_s"])
     out = {"bias_deg": [3.0, 3.0], "walk_s": WALK_S, "open_loop_iae_deg_s": iae_open,
            "open_loop_sigma_deg": sigma_open.tolist(), "grid": rows, "chosen": best}
-    path = write_json("pid_tuning.json", out)
+    path = write_json(out_folder, "pid_tuning.json", out)
     print(f"open loop IAE {iae_open:.2f} deg s; chosen kp {best['kp']}, ki {best['ki']} "
           f"(IAE {best['iae_deg_s']:.2f}) -> {path}")
-    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    app()

@@ -1,31 +1,31 @@
 """Reliability checks of hexstab (issue 6): bad artefacts, bad sensor data, a long walk.
 
-Run from the repository root::
+Run::
 
     python bench/reliability.py --fuzz 10000        # mutated golden artefacts (§1)
     python bench/reliability.py --ticks 10000       # random sensor tick sequences (§3)
     python bench/reliability.py --long-run 3600     # one simulated hour with slips (§3)
     python bench/reliability.py --fuzz-case 123     # replay one fuzz case, with a traceback
 
-Each section prints a summary and is merged into ``bench/results/reliability.json``
-(``--json PATH`` writes the sections of this run to PATH instead, ``-`` for stdout).
+Each section prints a summary and is merged into ``reliability.json`` in ``--out FOLDER``
+(default ``artifacts/bench/``); ``--ticks`` and ``--long-run`` take the ARTEFACT argument
+(default ``artifacts/phantomx_tripod.h5``, else a small one built first).
 
-- ``--fuzz N``: N mutations of ``tests/data/golden_v1.0.h5`` (``bench/_artefact_fuzz.py``),
+- ``--fuzz N``: N mutations of ``tests/data/golden_v1.0.h5`` (``hexsim.synthetic.artefact_fuzz``),
   each loaded by ``hexrun.artefact.reader.load`` in worker processes watched by this one, so
   that a crash (a signal) or a hang (no answer within ``--timeout`` s) is recorded against
   its case and the run goes on. Counts per outcome: ``loaded``, each HexstabError class,
   ``foreign:<class>`` (any other exception: a bug), ``crash``, ``hang``.
-- ``--ticks N``: N random sequences of sensor calls (``bench/_sensor_streams.py``) fed to a
+- ``--ticks N``: N random sequences of sensor calls (``hexsim.synthetic.sensor_streams``) fed to a
   fresh Stabiliser each; invariant violations, decisions and the maximum call time.
 - ``--long-run S``: S seconds of simulated walking with a slip every ~20 s
-  (``bench/_sensor_streams.py``), in a fresh process: VmRSS at the start and the end, the
+  (``hexsim.synthetic.sensor_streams``), in a fresh process: VmRSS at the start and the end, the
   largest stable list, call times, recoveries; the process's stderr is searched for
   nanobind's "leaked" messages at exit.
 """
 
 from __future__ import annotations
 
-import argparse
 import faulthandler
 import json
 import os
@@ -38,23 +38,20 @@ import threading
 import time
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-BENCH = Path(__file__).resolve().parent
-sys.path.insert(0, str(BENCH))
-import _artefact_fuzz as fz  # noqa: E402
-import _sensor_streams as ss  # noqa: E402
-from _common import machine, write_json  # noqa: E402
-from _draw import RngDraw  # noqa: E402
+import typer
+from _common import ARTEFACT, CONFIG, OUT, OutOption, bench_app, machine, write_json
 
-REPO = BENCH.parent
-RESULTS = BENCH / "results" / "reliability.json"
-DEFAULT_ARTEFACT = REPO / "artifacts" / "phantomx_tripod.h5"
+import hexsim.synthetic.artefact_fuzz as fz
+import hexsim.synthetic.sensor_streams as ss
+from hexsim.synthetic.draw import RngDraw
+
 BAD = ("crash", "hang")
 TICK_OVERHEAD = 0.05
 """[s] a call may take the planning budget plus this (densify, timing, a detection)."""
@@ -217,18 +214,18 @@ def replay_case(case: int, seed: int) -> int:
 
 
 # --------------------------------------------------------------------------- runtime
-def runtime_artefact(given: str | None) -> Path:
+def runtime_artefact(given: Path | None) -> Path:
     """The artefact the runtime checks use: ``given``, else the default one, else a small
     one built now (24 seeds x 150 nodes, as the tests' ``runtime_artefact``)."""
     if given:
         return Path(given)
-    if DEFAULT_ARTEFACT.exists():
-        return DEFAULT_ARTEFACT
+    if ARTEFACT.exists():
+        return ARTEFACT
     from hexcache.build import build_cache
     from hexrun.config import load_config
 
     out = Path(tempfile.mkdtemp(prefix="hexstab-reliability-")) / "cache.h5"
-    build_cache(load_config(REPO / "configs" / "phantomx_tripod.toml"), out, seeds=24,
+    build_cache(load_config(CONFIG), out, seeds=24,
                 nodes_per_tree=150, jobs=2)
     return out
 
@@ -286,8 +283,8 @@ def print_ticks(r: dict[str, Any]) -> None:
 def long_run(seconds: float, artefact: Path, *, seed: int = 0) -> dict[str, Any]:
     """The long walk in a fresh process, whose stderr is searched for nanobind's leak
     report at exit."""
-    run = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--long-run-worker",
-                          str(seconds), "--artefact", str(artefact), "--seed", str(seed)],
+    run = subprocess.run([sys.executable, str(Path(__file__).resolve()), str(artefact),
+                          "--long-run-worker", str(seconds), "--seed", str(seed)],
                          capture_output=True, text=True, check=False)
     if run.returncode != 0:
         raise RuntimeError(f"the long run failed ({run.returncode}): {run.stderr[-2000:]}")
@@ -343,67 +340,73 @@ def print_long_run(r: dict[str, Any]) -> None:
 
 
 # --------------------------------------------------------------------------- output
-def _save(sections: dict[str, Any], target: str | None) -> None:
-    payload = {"machine": machine(), **sections}
-    if target == "-":
-        print(json.dumps(payload, indent=2, default=str))
-        return
-    path = write_json(Path(target) if target else RESULTS, payload, merge=target is None)
+def _save(sections: dict[str, Any], out: Path) -> None:
+    path = write_json(out, "reliability.json", {"machine": machine(), **sections}, merge=True)
     print(f"-> {path}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--fuzz", type=int, metavar="N", help="fuzz cases to run")
-    ap.add_argument("--fuzz-case", type=int, metavar="I", help="replay one fuzz case")
-    ap.add_argument("--fuzz-worker", metavar="A:B", help=argparse.SUPPRESS)
-    ap.add_argument("--ticks", type=int, metavar="N", help="random tick sequences to check")
-    ap.add_argument("--plan-budget", type=float, default=0.02,
-                    help="planning budget of the --ticks Stabiliser [s]")
-    ap.add_argument("--long-run", type=float, metavar="S", help="simulated seconds to walk")
-    ap.add_argument("--long-run-worker", type=float, metavar="S",
-                    help="walk S simulated seconds in this process and print the JSON")
-    ap.add_argument("--artefact", help="artefact for --ticks and --long-run (default: "
-                    "artifacts/phantomx_tripod.h5, else a small one built first)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
-    ap.add_argument("--timeout", type=float, default=30.0,
-                    help="a fuzz case with no answer after this long is a hang [s]")
-    ap.add_argument("--json", metavar="PATH", help="write this run's sections here ('-': stdout)")
-    args = ap.parse_args(argv)
-    if args.fuzz_worker:
-        first, stop = (int(v) for v in args.fuzz_worker.split(":"))
-        _fuzz_worker(first, stop, args.seed)
-        return 0
-    if args.fuzz_case is not None:
-        return replay_case(args.fuzz_case, args.seed)
-    if args.long_run_worker is not None:
-        _long_run_worker(args.long_run_worker, Path(args.artefact), args.seed)
-        return 0
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(
+    ctx: typer.Context,
+    artefact: Annotated[Path | None, typer.Argument(
+        metavar="ARTEFACT", show_default=False, dir_okay=False,
+        help="Artefact for --ticks and --long-run (default artifacts/phantomx_tripod.h5, "
+             "else a small one built first).")] = None,
+    fuzz_n: Annotated[int | None, typer.Option("--fuzz", metavar="N",
+                                               help="Fuzz cases to run.")] = None,
+    fuzz_case: Annotated[int | None, typer.Option(metavar="I",
+                                                  help="Replay one fuzz case.")] = None,
+    fuzz_worker: Annotated[str | None, typer.Option(hidden=True)] = None,
+    ticks_n: Annotated[int | None, typer.Option("--ticks", metavar="N",
+                                                help="Random tick sequences to check.")] = None,
+    plan_budget: Annotated[float, typer.Option(
+        help="Planning budget of the --ticks Stabiliser [s].")] = 0.02,
+    long_run_s: Annotated[float | None, typer.Option("--long-run", metavar="S",
+                                                     help="Simulated seconds to walk.")] = None,
+    long_run_worker: Annotated[float | None, typer.Option(
+        metavar="S", help="Walk S simulated seconds in this process and print the JSON.")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="The random choices' seed.")] = 0,
+    jobs: Annotated[int, typer.Option(help="Fuzz worker processes.")]
+    = min(2, os.cpu_count() or 1),
+    timeout: Annotated[float, typer.Option(
+        help="A fuzz case with no answer after this long is a hang [s].")] = 30.0,
+    out: OutOption = OUT,
+) -> None:
+    if fuzz_worker:
+        first, stop = (int(v) for v in fuzz_worker.split(":"))
+        _fuzz_worker(first, stop, seed)
+        return
+    if fuzz_case is not None:
+        raise typer.Exit(replay_case(fuzz_case, seed))
+    if long_run_worker is not None:
+        _long_run_worker(long_run_worker, runtime_artefact(artefact), seed)
+        return
     sections: dict[str, Any] = {}
     failed = False
-    if args.fuzz:
-        sections["fuzz"] = r = fuzz(args.fuzz, seed=args.seed, jobs=args.jobs,
-                                    timeout=args.timeout)
+    if fuzz_n:
+        sections["fuzz"] = r = fuzz(fuzz_n, seed=seed, jobs=jobs, timeout=timeout)
         print_fuzz(r)
         failed |= r["n_failures"] > 0
-    if args.ticks or args.long_run:
-        artefact = runtime_artefact(args.artefact)
-    if args.ticks:
-        sections["ticks"] = r = ticks(args.ticks, artefact, seed=args.seed,
-                                      plan_budget=args.plan_budget)
+    if ticks_n or long_run_s:
+        artefact = runtime_artefact(artefact)
+    if ticks_n:
+        sections["ticks"] = r = ticks(ticks_n, artefact, seed=seed, plan_budget=plan_budget)
         print_ticks(r)
         failed |= r["n_violations"] > 0
-    if args.long_run:
-        sections["long_run"] = r = long_run(args.long_run, artefact, seed=args.seed)
+    if long_run_s:
+        sections["long_run"] = r = long_run(long_run_s, artefact, seed=seed)
         print_long_run(r)
         failed |= bool(long_run_problems(r))
     if not sections:
-        ap.print_help()
-        return 2
-    _save(sections, args.json)
-    return 1 if failed else 0
+        typer.echo(ctx.get_help())
+        raise typer.Exit(2)
+    _save(sections, out)
+    raise typer.Exit(1 if failed else 0)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    app()

@@ -1,8 +1,10 @@
 """Benchmark: the robot-side runtime -- recovery planning, import, artefact load and memory.
 
-Run: ``python bench/runtime.py [ARTEFACT]``. Prints tables and writes
-``bench/results/runtime.json``; ``python bench/runtime.py --load ARTEFACT`` measures only the
-import, load and memory of another artefact (e.g. a 10^6-point one) and adds it there.
+Run: ``python bench/runtime.py [ARTEFACT] [--out FOLDER]``. Prints tables and writes
+``runtime.json`` (into ``artifacts/bench/`` by default); ``--only SECTION`` runs some sections
+(``--slips N`` fewer slips: a check that they run); ``python bench/runtime.py ARTEFACT --load``
+measures only the import, load and memory of another artefact (e.g. a 10^6-point one) and
+adds it to the ``runtime.json`` already there.
 Targets (issue): recovery success >= 99 % within 50 ms and a median plan time <= 5 ms; the
 paper reports 0.11 s on average for RRT-Connect on a Pandaboard.
 
@@ -33,24 +35,33 @@ import sys
 import time
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
+import typer
+from _common import (
+    ARTEFACT,
+    CONFIG,
+    OUT,
+    ArtefactArg,
+    OutOption,
+    bench_app,
+    machine,
+    per_call_us,
+    write_json,
+)
 from ompl import base as ob
 from ompl import geometric as og
 
 import hexrun.recovery.ompl_planner as op
 from hexrun.recovery.query import PlanResult, Query
+from hexsim.synthetic.slips import Slip, synthetic_slips
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, per_call_us, write_json
-from _slips import Slip, synthetic_slips
-
-DEFAULT_ARTEFACT = Path(__file__).resolve().parents[1] / "artifacts" / "phantomx_tripod.h5"
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
+DEFAULT_ARTEFACT = ARTEFACT
+DEFAULT_CONFIG = CONFIG
 
 
 # --------------------------------------------------------------------------- baseline
@@ -468,29 +479,36 @@ def _print_tick(tick: dict[str, Any]) -> None:
           f"max {m['max']:.1f} us; decisions {tick['decisions']}")
 
 
-def main(artefact: str | Path = DEFAULT_ARTEFACT) -> dict[str, Any]:
+SECTIONS = {  # name: (measure, print)
+    "stable_tick": (bench_stable_tick, _print_tick),
+    "recover_call": (bench_recover_call, _print_recover_call),
+    "recovery": (bench_recovery, _print_recovery),
+    "import_load_memory": (bench_import_load_memory, _print_import),
+}
+SLIPPED = ("recover_call", "recovery")  # the sections --slips applies to
+
+
+def run_sections(artefact: str | Path, out: Path, only: list[str] | None = None,
+                 slips: int | None = None) -> dict[str, Any]:
     t0 = time.perf_counter()
-    sections: dict[str, Any] = {
-        "stable_tick": bench_stable_tick(artefact),
-        "recover_call": bench_recover_call(artefact),
-        "recovery": bench_recovery(artefact),
-        "import_load_memory": bench_import_load_memory(artefact),
-    }
-    _print_tick(sections["stable_tick"])
-    print()
-    _print_recover_call(sections["recover_call"])
-    print()
-    _print_recovery(sections["recovery"])
-    print()
-    _print_import(sections["import_load_memory"])
+    names = only or list(SECTIONS)
+    sections: dict[str, Any] = {}
+    for name in names:
+        measure = SECTIONS[name][0]
+        kwargs = {"n_slips": slips} if slips is not None and name in SLIPPED else {}
+        sections[name] = measure(artefact, **kwargs)
+    for i, name in enumerate(names):
+        if i:
+            print()
+        SECTIONS[name][1](sections[name])
     payload = {"machine": machine(), "artefact": str(artefact), **sections,
                "seconds": time.perf_counter() - t0}
-    path = write_json("runtime.json", payload)
+    path = write_json(out, "runtime.json", payload)
     print(f"\nwrote {path}")
     return payload
 
 
-def main_load(artefact: str | Path) -> dict[str, Any]:
+def main_load(artefact: str | Path, out: Path) -> dict[str, Any]:
     """Only the import, load and memory section, for another artefact (e.g. a 10^6-point
     one), merged into ``runtime.json`` under ``import_load_memory_<points>``."""
     from hexrun.artefact.reader import load
@@ -498,13 +516,36 @@ def main_load(artefact: str | Path) -> dict[str, Any]:
     n = load(artefact).n_points
     section = {**bench_import_load_memory(artefact), "artefact": str(artefact), "n_points": n}
     _print_import(section)
-    path = write_json("runtime.json", {f"import_load_memory_{n}": section}, merge=True)
+    path = write_json(out, "runtime.json", {f"import_load_memory_{n}": section}, merge=True)
     print(f"\nwrote {path}")
     return section
 
 
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(artefact: ArtefactArg = ARTEFACT,
+         load: Annotated[bool, typer.Option(
+             "--load", help="Only the import, load and memory of ARTEFACT, merged into the "
+             "runtime.json in --out under import_load_memory_<points>.")] = False,
+         only: Annotated[list[str] | None, typer.Option(
+             metavar="SECTION",
+             help=f"A section to run (repeatable; default all): {', '.join(SECTIONS)}.")]
+         = None,
+         slips: Annotated[int | None, typer.Option(
+             help="Synthetic slips of recover_call and recovery (default 200 and 240).")]
+         = None,
+         out: OutOption = OUT) -> None:
+    if load:
+        main_load(artefact, out)
+        return
+    unknown = sorted(set(only or ()) - set(SECTIONS))
+    if unknown:
+        raise typer.BadParameter(f"{', '.join(unknown)}: the sections are "
+                                 f"{', '.join(SECTIONS)}", param_hint="--only")
+    run_sections(artefact, out, only, slips)
+
+
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["--load"] and len(sys.argv) == 3:
-        main_load(sys.argv[2])
-    else:
-        main(*sys.argv[1:2])
+    app()

@@ -1,7 +1,7 @@
 """Do hexrun's default runtime lengths suit a smaller hexapod? The plate slip on generated robots.
 
 Issue 10, section 4: the second-robot test (tests/test_second_robot.py) runs a generated
-hexapod (tests/robots.py) whose TOML scales the tracking detector's tip limits and the
+hexapod (hexsim.synthetic.robots) whose TOML scales the tracking detector's tip limits and the
 recovery path's tip step to the robot. This script measures why: for two generated robots,
 the test's (links 40 / 70 / 250 mm, stance 200 mm high) and a compact one (tibia 150 mm,
 stance 110 mm), each with hexrun's default ``[runtime]`` lengths (the default PhantomX's:
@@ -12,15 +12,14 @@ tilt (means over legs), runs with a detection, recoveries, topples, false detect
 
 Run::
 
-    python bench/second_robot.py          # about 4 min on 2 cores
+    python bench/second_robot.py [--out FOLDER]   # about 4 min on 2 cores
 
-It writes ``bench/results/second_robot.json``.
+It writes ``second_robot.json`` (into ``artifacts/bench/`` by default).
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import tempfile
 import time
 from dataclasses import replace
@@ -28,11 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from _common import machine, write_json
-from robots import HexapodSpec
+from _common import OUT, OutOption, bench_app, machine, write_json
 
 from hexcache.build import build_cache
 from hexgait import TripodGait
@@ -41,6 +36,7 @@ from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol
 from hexsim.experiment.protocol import make_setup, run_protocol
 from hexsim.experiment.settings import world_from_config
+from hexsim.synthetic.robots import HexapodSpec
 
 ROBOTS = {"test (tibia 250 mm)": HexapodSpec(),
           "compact (tibia 150 mm)": HexapodSpec(name="hexa60_compact", tibia=0.15,
@@ -90,7 +86,11 @@ def measure(spec: HexapodSpec, folder: Path) -> dict[str, Any]:
     return out
 
 
-def main() -> None:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(out: OutOption = OUT) -> None:
     results: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, spec in ROBOTS.items():
@@ -108,8 +108,8 @@ def main() -> None:
                                                     "mass_kg": s.total_mass}
                                                 for k, s in ROBOTS.items()},
                "results": results}
-    print(write_json("second_robot.json", payload))
+    print(write_json(out, "second_robot.json", payload))
 
 
 if __name__ == "__main__":
-    main()
+    app()

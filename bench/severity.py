@@ -12,26 +12,24 @@ gearbox) to find where, if anywhere, the simulated slip reaches the paper's seve
 
 Run::
 
-    python bench/severity.py              # every sweep (about 6 min on 2 cores)
+    python bench/severity.py [CONFIG]     # every sweep (about 6 min on 2 cores)
     python bench/severity.py --only backlash_deg
 
-It writes ``bench/results/severity.json`` and ``docs/img/severity.png``.
+It writes ``severity.json`` and ``severity.png`` into ``--out`` (default ``artifacts/bench/``;
+the reference run's are ``bench/results/severity.json`` and ``docs/img/severity.png``).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
+import typer
+from _common import CONFIG, OUT, RESULTS, ConfigArg, OutOption, bench_app, machine, write_json
 
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
@@ -40,8 +38,6 @@ from hexsim.experiment.metrics import angle_stats
 from hexsim.experiment.placement import PLATE_LENGTH_STRIDES, PLATE_WIDTH_REACHES
 from hexsim.experiment.protocol import run_protocol
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
 PAPER_SIGMA = (3.27, 3.94)  # the paper's text, none: mean over legs [deg]
 DEG = math.radians(1.0)
 
@@ -187,14 +183,19 @@ def plot(results: dict[str, Any], path: Path) -> Path:
     return path
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--only", action="append", help="sweep names (default: all)")
-    ap.add_argument("--events", action="store_true",
-                    help="only the other scenarios' sizes (push, hole, ice, slope), merged "
-                         "into the existing JSON")
-    args = ap.parse_args()
-    config = load_config(CONFIG)
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(config_path: ConfigArg = CONFIG,
+         only: Annotated[list[str] | None, typer.Option(
+             metavar="SWEEP", help="A sweep to run (repeatable; default all).")] = None,
+         events: Annotated[bool, typer.Option(
+             help="Only the other scenarios' sizes (push, hole, ice, slope), merged into the "
+                  "severity.json in --out (else into a copy of the reference run's).")]
+         = False,
+         out: OutOption = OUT) -> None:
+    config = load_config(config_path)
     world = world_from_config(config)
     setup = Setup(config, build_robot(config), None, scenario=world.scenario("plate"),
                   timing=world.timing, sim=world.sim, sensors=world.sensors).with_footholds()
@@ -204,10 +205,12 @@ def main() -> int:
                "payload_kg": world.sim.payload, "payload_height_mm": 0.0,
                "foot_friction": world.sim.foot_friction, "armature_kg_m2": world.sim.armature,
                "plate_friction": world.scenario("plate").friction, "plate_size_scale": 1.0}
-    if args.events:
+    if events:
         import json
 
-        path = ROOT / "bench" / "results" / "severity.json"
+        path = out / "severity.json"
+        if not path.exists():
+            path = RESULTS / "severity.json"
         results = json.loads(path.read_text(encoding="utf-8"))
         results["events"] = {}
         for name, (kind, what, values) in EVENTS.items():
@@ -215,25 +218,24 @@ def main() -> int:
             results["events"][name] = [
                 {"value": v, **measure(event_setup(setup, world, kind, what, v), {})}
                 for v in values]
-        print(f"-> {write_json('severity.json', results)}")
-        return 0
+        print(f"-> {write_json(out, 'severity.json', results)}")
+        return
     results: dict[str, Any] = {"what": __doc__.split("\n\n")[1].replace("\n", " "),
                                "machine": machine(), "default": default, "sweeps": {},
                                "beyond": []}
     for name, (key, _, values) in SWEEPS.items():
-        if args.only and name not in args.only:
+        if only and name not in only:
             continue
         print(name, flush=True)
         results["sweeps"][name] = [measure(setup, {key: v}) for v in values]
-    if not args.only:
+    if not only:
         print("beyond the hardware", flush=True)
         results["beyond"] = [{"name": n, **measure(setup, c)} for n, c in BEYOND]
-    path = write_json("severity.json", results)
-    if not args.only:
-        plot(results, ROOT / "docs" / "img" / "severity.png")
+    path = write_json(out, "severity.json", results)
+    if not only:
+        plot(results, out / "severity.png")
     print(f"-> {path}")
-    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    app()

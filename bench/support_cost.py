@@ -1,9 +1,10 @@
 """Benchmark: the fixed cost of the support prediction and of the recovery's validity rule.
 
-Run: ``python bench/support_cost.py [ARTEFACT] [--out PATH]``. Prints a table and writes
-``bench/results/support_cost.json`` (or PATH). Issue 14, item 4: ``SupportPredictor.predict``
-<= 50 us per call for batches of 1 to 32 configurations, and the validity rule of one state
-as low as possible (aim 150 us); the cost per state of a batch of 1024 no worse than before.
+Run: ``python bench/support_cost.py [ARTEFACT] [--out FOLDER]``. Prints a table and writes
+``support_cost.json`` (into ``artifacts/bench/`` by default). Issue 14, item 4:
+``SupportPredictor.predict`` <= 50 us per call for batches of 1 to 32 configurations, and the
+validity rule of one state as low as possible (aim 150 us); the cost per state of a batch of
+1024 no worse than before.
 
 Measured in one run, one core, medians of many repetitions (``_common.per_call_us``):
 
@@ -14,15 +15,13 @@ Measured in one run, one core, medians of many repetitions (``_common.per_call_u
   state, for the cmap's predictor (margins computed: ``min_margin`` > 0, as the validity rule
   uses it) and for one without margins (as the stabiliser's ground model uses it);
 - ``validity``: ``hexrun.recovery.validity`` for 1 state and for the 33 states of one edge:
-  the first synthetic slip of bench/runtime.py (``_slips.synthetic_slips``, seed 0) and the
+  the first synthetic slip of bench/runtime.py (``hexsim.synthetic.slips``, seed 0) and the
   segment from it back to its pre-slip configuration.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -30,17 +29,23 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, per_call_us, write_json
-from _slips import synthetic_slips
+from _common import (
+    ARTEFACT,
+    OUT,
+    ArtefactArg,
+    OutOption,
+    bench_app,
+    machine,
+    per_call_us,
+    write_json,
+)
 
 import hexrun
 from hexrun.artefact.reader import load
 from hexrun.model.support import SupportPredictor
 from hexrun.recovery import build_recovery_problem, validity
+from hexsim.synthetic.slips import synthetic_slips
 
-DEFAULT_ARTEFACT = Path(__file__).resolve().parents[1] / "artifacts" / "phantomx_tripod.h5"
 BATCHES = (1, 2, 4, 8, 16, 32, 1024)
 REPEATS = 21
 
@@ -86,8 +91,11 @@ def bench_validity(cache: Any, reference_us: float) -> dict[str, Any]:
     return out
 
 
-def main(artefact: str | Path = DEFAULT_ARTEFACT, out: str | Path | None = None
-         ) -> dict[str, Any]:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(artefact: ArtefactArg = ARTEFACT, out: OutOption = OUT) -> dict[str, Any]:
     cache = load(artefact)
     a, b, c = np.ones(3), np.ones(3), np.empty(3)
     reference = per_call_us(lambda: np.add(a, b, out=c), 20_000, REPEATS)
@@ -107,14 +115,10 @@ def main(artefact: str | Path = DEFAULT_ARTEFACT, out: str | Path | None = None
     payload = {"machine": machine(), "artefact": str(artefact),
                "hexrun": str(Path(hexrun.__file__).resolve().parent),
                "reference_trivial_call": reference, "predict": predict, "validity": valid}
-    path = write_json(Path(out) if out else "support_cost.json", payload)
+    path = write_json(out, "support_cost.json", payload)
     print(f"\nwrote {path}")
     return payload
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("artefact", nargs="?", default=str(DEFAULT_ARTEFACT))
-    parser.add_argument("--out", default=None, help="JSON path (default: bench/results/)")
-    args = parser.parse_args()
-    main(args.artefact, args.out)
+    app()

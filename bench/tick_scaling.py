@@ -1,7 +1,8 @@
 """Issue 14, item 3: the stable tick against the cloud size, side by side in one run.
 
-Run: ``python bench/tick_scaling.py [ARTEFACT] [--big BIG_ARTEFACT]``. Writes
-``bench/results/tick_scaling.json``. For the artefact's cloud P (24,000 points by default),
+Run: ``python bench/tick_scaling.py [ARTEFACT] [--big BIG_ARTEFACT] [--out FOLDER]``. Writes
+``tick_scaling.json`` (into ``artifacts/bench/`` by default; ``--quick``: the artefact's own
+cloud only, 3 s walks, a check that it runs). For the artefact's cloud P (24,000 points by default),
 for 10^5 and 10^6 points made of jittered copies of it (N(0, 0.01 rad) per joint: denser,
 as a bigger cache would be) and, with ``--big``, for a real built artefact (e.g. 10^6
 points: ``hexcache build configs/phantomx_tripod.toml --seeds 400 --nodes-per-tree 2500``),
@@ -17,20 +18,15 @@ points and index: an analysis, not an artefact.
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+import typer
+from _common import ARTEFACT, CONFIG, OUT, ArtefactArg, OutOption, bench_app, machine, write_json
 from scipy.spatial import cKDTree
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
-
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_ARTEFACT = ROOT / "artifacts" / "phantomx_tripod.h5"
-CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
 SIZES = (24_000, 100_000, 1_000_000)
 
 
@@ -110,8 +106,17 @@ def per_query_us(fn: Any, Q: np.ndarray, r: float) -> float:
     return (time.perf_counter() - t0) / len(Q) * 1e6
 
 
-def main(artefact: str | Path = DEFAULT_ARTEFACT, big: str | Path | None = None
-         ) -> dict[str, Any]:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(artefact: ArtefactArg = ARTEFACT,
+         big: Annotated[Path | None, typer.Option(
+             metavar="BIG_ARTEFACT", dir_okay=False, help="A real built bigger artefact.")]
+         = None,
+         quick: Annotated[bool, typer.Option(
+             help="The artefact's own cloud only, 3 s walks.")] = False,
+         out: OutOption = OUT) -> dict[str, Any]:
     from dataclasses import replace
 
     from hexrun import load, load_runtime_config
@@ -123,12 +128,14 @@ def main(artefact: str | Path = DEFAULT_ARTEFACT, big: str | Path | None = None
     Q = cache.cycle_q[rng.integers(0, len(cache.cycle_q), 500)] + rng.normal(
         0.0, 0.002, (500, cache.nq))
     clouds: list[tuple[str, Any]] = []
-    for n in SIZES:
+    for n in () if quick else SIZES:
         if n == cache.n_points:
             clouds.append((f"{n:,} (the artefact)", cache))
             continue
         points = jittered(np.asarray(cache.points), n)
         clouds.append((f"{n:,} (jittered)", with_cloud(cache, points, KDIndex.build(points))))
+    if quick:
+        clouds.append((f"{cache.n_points:,} (the artefact)", cache))
     if big is not None:
         big_cache = load(big)
         clouds.append((f"{big_cache.n_points:,} (built: {Path(big).name})", big_cache))
@@ -138,7 +145,7 @@ def main(artefact: str | Path = DEFAULT_ARTEFACT, big: str | Path | None = None
         tree = cKDTree(points)
         row: dict[str, Any] = {"cloud": label, "n_points": len(points)}
         for name, scale in (("pools", config.list_pool_scale), ("tree", 0.0)):
-            w = walk(c, replace(config, list_pool_scale=scale))
+            w = walk(c, replace(config, list_pool_scale=scale), *((3.0,) if quick else ()))
             w["tick_over_imu"] = w["stable_tick_us"] / w["imu_call_us"]
             w["tick_over_detection_only"] = (w["stable_tick_us"]
                                              / w["detection_only_joint_call_us"])
@@ -156,19 +163,11 @@ def main(artefact: str | Path = DEFAULT_ARTEFACT, big: str | Path | None = None
                   flush=True)
         print(f"{'':32s} query: KDIndex {row['kdindex_query_us']:7.1f} us, cKDTree "
               f"{row['ckdtree_query_us']:7.1f} us ({row['hits_mean']:.0f} hits)", flush=True)
-    payload = {"machine": machine(), "artefact": str(artefact), "rows": rows,
+    payload = {"machine": machine(), "artefact": str(artefact), "quick": quick, "rows": rows,
                "target_tick_over_detection_only": 1.5}
-    print(f"wrote {write_json('tick_scaling.json', payload)}")
+    print(f"wrote {write_json(out, 'tick_scaling.json', payload)}")
     return payload
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    big_path = None
-    if "--big" in args:
-        k = args.index("--big")
-        big_path = args[k + 1] if k + 1 < len(args) else None
-        del args[k:k + 2]
-        if big_path is None:
-            sys.exit("--big needs an artefact path")
-    main(*args[:1], big=big_path)
+    app()

@@ -13,21 +13,28 @@ the joint samples the controller received):
   0-2): for each candidate pair of limits, the foot's true travel in the world (from its
   touchdown on the plate) at the first flagged sample, and the runs never flagged.
 
-Run: ``python bench/tracker_limits.py [--jobs 2]`` (about 2 min on 2 cores); writes
-bench/results/tracker_limits.json.
+Run: ``python bench/tracker_limits.py [CONFIG ARTEFACT] [--jobs 2] [--out FOLDER]`` (about
+2 min on 2 cores); writes ``tracker_limits.json`` (into ``artifacts/bench/`` by default).
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 from dataclasses import replace
-from pathlib import Path
+from typing import Annotated
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_json
+import typer
+from _common import (
+    ARTEFACT,
+    CONFIG,
+    OUT,
+    ArtefactArg,
+    ConfigArg,
+    OutOption,
+    bench_app,
+    machine,
+    write_json,
+)
 
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
@@ -37,7 +44,6 @@ from hexsim.experiment import Setup, Trial, run_episode, setup_for
 from hexsim.experiment.trial import trial_offset, trial_seed
 from hexsim.world.sensors import JointSample
 
-ROOT = Path(__file__).resolve().parents[1]
 PLAIN_S = 60.0
 PLAIN_SEEDS = {1.0: (2000, 2001, 2002, 2003), 3.0: (2004, 2005, 2006, 2007)}
 TUNING_TRIALS = (3, 4)
@@ -107,13 +113,16 @@ def _slip(args: tuple[str, int]) -> dict:
     return out
 
 
-def main() -> int:
+app = bench_app(__doc__)
+
+
+@app.command()
+def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
+         jobs: Annotated[int, typer.Option(help="Worker processes.")] = 2,
+         out: OutOption = OUT) -> None:
     global _SETUP
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--jobs", type=int, default=2)
-    jobs = ap.parse_args().jobs
-    config = load_config(ROOT / "configs" / "phantomx_tripod.toml")
-    cache = load(ROOT / "artifacts" / "phantomx_tripod.h5")
+    config = load_config(config_path)
+    cache = load(artefact)
     _SETUP = setup_for(config, build_robot(config), cache).with_footholds()
     import multiprocessing as mp
 
@@ -141,7 +150,7 @@ def main() -> int:
                               "track_speed_mm_s": config.runtime.track_speed * 1e3,
                               "track_rate_samples": config.runtime.track_rate_samples},
                "plain": plain, "slips": slips, "candidates": summary}
-    path = write_json("tracker_limits.json", payload)
+    path = write_json(out, "tracker_limits.json", payload)
     for p in plain:
         print(f"plain x{p['noise']:g} seed {p['seed']}: travel max {p['travel_max_mm']:.1f} "
               f"mm (p99.9 {p['travel_p999_mm']:.1f}), speed max {p['speed_max_mm_s']:.0f} "
@@ -151,8 +160,7 @@ def main() -> int:
               f"(max {s['foot_travel_max_mm']:.1f}), never {s['never_flagged']}, "
               f"before onset {s['flagged_before_onset']}; plain runs over {s['plain_runs_over']}")
     print(f"wrote {path}")
-    return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    app()

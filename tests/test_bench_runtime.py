@@ -1,32 +1,42 @@
-"""The runtime benchmarks' measurements run, on the session's artefact (their figures are
-benchmarks, not tests: only what they measure is checked here)."""
+"""The runtime benchmarks' measurements run, on the session's artefact, through the scripts'
+command line in their smallest mode (their figures are benchmarks, not tests: only what they
+measure is checked here, and that they write under ``--out``)."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
+from typing import Any
 
-from bench_modules import bench_module
+BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 
-def test_the_whole_recover_call_is_measured_on_recoveries(runtime_artefact: Path) -> None:
-    runtime = bench_module("runtime")
-    out = runtime.bench_recover_call(runtime_artefact, n_slips=3)
-    for name, r in out["calls"].items():
+def _bench(script: str, *args: str | Path, out: Path) -> dict[str, Any]:
+    """Run ``bench/SCRIPT`` with ``args`` and ``--out out``; the JSON it wrote there."""
+    subprocess.run([sys.executable, str(BENCH / script), *map(str, args), "--out", str(out)],
+                   check=True, capture_output=True, text=True, timeout=600)
+    (written,) = out.glob("*.json")
+    return json.loads(written.read_text(encoding="utf-8"))
+
+
+def test_the_whole_recover_call_is_measured_on_recoveries(runtime_artefact: Path,
+                                                          tmp_path: Path) -> None:
+    result = _bench("runtime.py", runtime_artefact, "--only", "recover_call", "--slips", "3",
+                    out=tmp_path)
+    assert set(result) == {"machine", "artefact", "recover_call", "seconds"}
+    for name, r in result["recover_call"]["calls"].items():
         assert r["decisions"] == {"recover": 4}, name  # the tutorial's slip and three more
         assert 0 < r["median_ms"] <= r["p99_ms"] <= r["max_ms"]
         assert r["tutorial_slip_ms"] is not None
 
 
-def test_the_tick_is_split_into_detection_and_algorithm_1(runtime_artefact: Path) -> None:
-    from dataclasses import replace
-
-    from hexrun import load, load_runtime_config
-
-    scaling = bench_module("tick_scaling")
-    cache = load(runtime_artefact)
-    config = load_runtime_config(scaling.CONFIG)
-    with_pools = scaling.walk(cache, config, seconds=3.0)
+def test_the_tick_is_split_into_detection_and_algorithm_1(runtime_artefact: Path,
+                                                          tmp_path: Path) -> None:
+    (row,) = _bench("tick_scaling.py", runtime_artefact, "--quick", out=tmp_path)["rows"]
+    with_pools = row["pools"]
     assert with_pools["pools"]["answered"] > 50
     assert 0 < with_pools["list_us"] < with_pools["stable_tick_us"]
     assert with_pools["detection_only_joint_call_us"] > 0
-    assert scaling.walk(cache, replace(config, list_pool_scale=0.0), seconds=2.0)["pools"] is None
+    assert row["tree"]["pools"] is None  # list_pool_scale 0: no pools

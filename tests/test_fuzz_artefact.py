@@ -2,7 +2,7 @@
 refused with a HexstabError -- nothing else escapes, nothing crashes or hangs.
 
 The mutations (byte flips, truncations, junk, attribute edits, dataset resizes, retypes,
-bad values, links; ``bench/_artefact_fuzz.py``) are driven by Hypothesis here, in-process,
+bad values, links; ``hexsim.synthetic.artefact_fuzz``) are driven by Hypothesis here, in-process,
 a few hundred per run; the slow test runs 10,000 of them through
 ``bench/reliability.py --fuzz``, whose watched worker processes also catch crashes and hangs.
 """
@@ -17,12 +17,13 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from bench_modules import BENCH, bench_module
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-bench_module("_draw")  # imported by the fuzzer
-fz = bench_module("_artefact_fuzz")
+import hexsim.synthetic.artefact_fuzz as fz
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
 
 
 class HypothesisDraw:
@@ -70,10 +71,10 @@ def test_every_mutation_family_runs(golden: Any, out: Path) -> None:
 
 
 def test_the_watcher_records_crashes_and_hangs_and_goes_on(tmp_path: Path) -> None:
-    report = tmp_path / "fuzz.json"
+    report = tmp_path / "reliability.json"
     env = {**os.environ, "HEXSTAB_FUZZ_SELFTEST": "3:crash,7:hang"}
     run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), "--fuzz", "12",
-                          "--jobs", "1", "--timeout", "2", "--json", str(report)],
+                          "--jobs", "1", "--timeout", "2", "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=300, check=False, env=env)
     result = json.loads(report.read_text())["fuzz"]
     assert run.returncode == 1  # failures found
@@ -85,9 +86,9 @@ def test_the_watcher_records_crashes_and_hangs_and_goes_on(tmp_path: Path) -> No
 
 @pytest.mark.slow
 def test_ten_thousand_mutations_in_watched_processes(tmp_path: Path) -> None:
-    report = tmp_path / "fuzz.json"
+    report = tmp_path / "reliability.json"
     run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), "--fuzz", "10000",
-                          "--json", str(report)], capture_output=True, text=True,
+                          "--out", str(tmp_path)], capture_output=True, text=True,
                          timeout=900, check=False)
     print(run.stdout)
     result = json.loads(report.read_text())["fuzz"]

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bench_modules import bench_module
 from geometry_helpers import rot_x, rot_y
 from scipy.spatial.transform import Rotation
 
+import hexsim.synthetic.slope_streams as sl
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
@@ -28,7 +28,6 @@ def cache(runtime_artefact: Path) -> StableCache:
     return load(runtime_artefact)
 
 
-sl = bench_module("_slope_streams")
 Stream, gait, on = sl.Stream, sl.gait, sl.on
 
 

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bench_modules import bench_module
 
 import hexrun.recovery
 import hexrun.recovery.ompl_planner as op
@@ -37,13 +36,13 @@ from hexrun.recovery import (
     violation_scalar,
 )
 from hexrun.recovery.problem import VIOLATION_SLACK, path_states
+from hexsim.synthetic import slips as _slips
 
 ROOT = Path(__file__).resolve().parents[1]
 BUDGET = 0.05  # [s] RuntimeConfig.plan_budget
 NO_CAP = 30.0  # [s] a budget that never fires here: results are judged, not timed
 
 
-_slips = bench_module("_slips")  # the one synthetic-slip generator (bench/_slips.py)
 Slip = _slips.Slip
 make_slip = _slips.displace_tip  # q with one leg's tip moved along the ground in L (IK)
 

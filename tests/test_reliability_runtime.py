@@ -1,6 +1,6 @@
 """The stabiliser under bad sensor data, planner trouble and a long walk (issue 6, §3).
 
-- Random tick sequences (``bench/_sensor_streams.py``, drawn by Hypothesis): NaN and inf,
+- Random tick sequences (``hexsim.synthetic.sensor_streams``, drawn by Hypothesis): NaN and inf,
   wrong lengths, joints beyond their limits, non-unit and malformed quaternions, timestamps
   repeating, going backwards, jumping (stale streams) or not numbers, bursts, interleavings.
   No call raises; bad or stale data gives FAULT; CONTINUE only inside M_constr. A few
@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from bench_modules import BENCH, bench_module
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -34,15 +33,14 @@ from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
 from hexrun.stabiliser import Decision, Kind, Stabiliser
+from hexsim.synthetic import sensor_streams as ss
 
+BENCH = Path(__file__).resolve().parents[1] / "bench"
 PLAN_BUDGET = 0.02  # [s] per attempt in the random sequences
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 SEEN: dict[str, Any] = {"max_call_s": 0.0, "slowest": "", "calls": 0, "sequences": 0}
 
 
-bench_module("_draw")
-bench_module("_slips")  # imported by the streams
-ss = bench_module("_sensor_streams")
 
 
 class HypothesisDraw:
@@ -276,8 +274,8 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
 
 # --------------------------------------------------------------------------- long walk
 def _long_run(artefact: Path, seconds: float) -> tuple[dict[str, Any], str]:
-    run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), "--long-run-worker",
-                          str(seconds), "--artefact", str(artefact)], capture_output=True,
+    run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), str(artefact),
+                          "--long-run-worker", str(seconds)], capture_output=True,
                          text=True, timeout=1200, check=True)
     return json.loads(run.stdout), run.stderr
 

@@ -18,7 +18,6 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from robots import NUMBERED_LEGS, HexapodSpec
 from typer.testing import CliRunner
 
 from hexcache.build import build_cache
@@ -33,10 +32,11 @@ from hexsim.experiment import Protocol, run_episode
 from hexsim.experiment.legs import hips_in_body, leg_positions, quick_legs
 from hexsim.experiment.protocol import make_setup
 from hexsim.experiment.settings import world_from_config
+from hexsim.synthetic.robots import NUMBERED_LEGS, HexapodSpec
 
 SPEC = HexapodSpec()
 """The second robot: legs ``leg_a`` .. ``leg_f`` mounted at 30, 90, .. 330 deg on a 90 mm
-hip circle, links 40 / 70 / 250 mm, 1.62 kg, 50 Hz joints, 200 Hz IMU (tests/robots.py)."""
+hip circle, links 40 / 70 / 250 mm, 1.62 kg, 50 Hz joints, 200 Hz IMU (synthetic.robots)."""
 PHANTOMX_LEGS = {"lf", "rf", "lm", "rm", "lr", "rr"}
 ONSET_TOL_S = 0.1  # the foot meets the plate this close to its landing time (a step: 1.2 s)
 

@@ -1,4 +1,4 @@
-"""Generated hexapods for the tests: a URDF and a matching hexstab TOML from a few numbers.
+"""Generated hexapods: a URDF and a matching hexstab TOML from a few numbers.
 
 :class:`HexapodSpec` describes a radially symmetric hexapod (legs every ``mount_step_deg``
 around a hip circle), its link lengths and masses, how its links, joints and legs are named

@@ -3,7 +3,7 @@
 A gait-cycle configuration ``q_pre`` with one stance leg's tip moved by ``shift`` (2,) [m]
 along the ground in L, IK re-solved for that leg; the body orientation the model predicts for
 the result is taken as the measurement. A slip is *detected* when the result is outside
-M_constr (the run-time detector fires). Used by bench/runtime.py, bench/_sensor_streams.py and
+M_constr (the run-time detector fires). Used by the benchmarks, :mod:`.sensor_streams` and
 the recovery tests (the one copy of this generator).
 """
 

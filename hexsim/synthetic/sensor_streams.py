@@ -1,7 +1,7 @@
 """Sensor streams for the stabiliser (issue 6, §3): bad tick sequences and a long walk.
 
 :func:`tick_sequence` draws a random sequence of calls (``on_joints``, ``on_imu``,
-``on_imu_roll_pitch``, ``on_path_done``) from a :class:`_draw.Draw`: good samples of the gait
+``on_imu_roll_pitch``, ``on_path_done``) from a :class:`.draw.Draw`: good samples of the gait
 cycle, slipped configurations, NaN and inf, wrong lengths, joint angles beyond the limits,
 non-unit and malformed quaternions, non-numeric values, timestamps that repeat, go
 backwards, jump ahead (a stream goes stale) or are not numbers, bursts, any interleaving.
@@ -35,13 +35,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _draw import Draw, pick, uniform
-from _slips import detected_slip
 
 from hexrun.artefact.cache import StableCache
 from hexrun.config import RuntimeConfig
 from hexrun.geometry import quaternion_from_roll_pitch, roll_pitch_from_quaternion
 from hexrun.stabiliser import Decision, Kind, Stabiliser
+from hexsim.synthetic.draw import Draw, pick, uniform
+from hexsim.synthetic.slips import detected_slip
 
 RATE = {"joints": 35.0, "imu": 100.0}
 SLACK = 0.05  # [rad] readings this far beyond the joint limits are accepted (Stabiliser)

@@ -2,7 +2,7 @@
 
 Each mutation writes one damaged copy of the current schema's golden file
 (``tests/data/golden_v<major>.<minor>.h5``) and returns a short description. Mutations draw
-every choice from a :class:`_draw.Draw`: numpy's generator in ``bench/reliability.py`` (case
+every choice from a :class:`.draw.Draw`: numpy's generator in ``bench/reliability.py`` (case
 ``i`` of seed ``s`` is reproducible on its own), Hypothesis in ``tests/test_fuzz_artefact.py``
 (which shrinks a failing case).
 
@@ -35,12 +35,12 @@ from typing import Any
 
 import h5py
 import numpy as np
-from _draw import Draw, RngDraw, pick
 
 from hexrun.artefact.rules import sha256_hex
 from hexrun.artefact.schema import SCHEMA_VERSION
+from hexsim.synthetic.draw import Draw, RngDraw, pick
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]  # the source tree: the golden files are in tests/data
 GOLDEN = REPO / "tests" / "data" / f"golden_v{SCHEMA_VERSION}.h5"
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
 __all__ = ["MUTATIONS", "Draw", "Golden", "RngDraw", "mutate", "outcome"]
