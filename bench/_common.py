@@ -93,11 +93,18 @@ def write_json(out: Path, name: str, payload: dict[str, Any], *, merge: bool = F
             some sections keeps the others).
     """
     path = Path(out) / name
-    path.parent.mkdir(parents=True, exist_ok=True)
     if merge and path.exists():
         with contextlib.suppress(ValueError):  # a damaged file is replaced whole
             payload = {**json.loads(path.read_text(encoding="utf-8")), **payload}
+    return write_text(out, name, json.dumps(payload, indent=2, default=str) + "\n")
+
+
+def write_text(out: Path, name: str, text: str) -> Path:
+    """Write ``out/name`` atomically (a temporary file in the same folder, then
+    ``os.replace``), making ``out`` if missing."""
+    path = Path(out) / name
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, default=str) + "\n", encoding="utf-8")
+    tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
     return path
