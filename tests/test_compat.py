@@ -113,3 +113,18 @@ def test_a_legacy_cache_under_the_override_keeps_only_points_of_the_rule() -> No
     stab = Stabiliser(old, RuntimeConfig())
     assert np.all(stab.cmap.in_stable(stab.points))
     stab.close()
+
+
+def test_a_urdf_differing_in_one_joint_limit_is_refused(
+        cache: StableCache, default_toml_data: dict[str, Any], config_dir: Path,
+        tmp_path: Path) -> None:
+    """The same stance and constraints on a robot whose URDF differs in one joint's upper
+    limit (the model's M_constr differs there): refused, naming the URDF."""
+    urdf = (config_dir / default_toml_data["robot"]["urdf"]).read_text(encoding="utf-8")
+    changed = urdf.replace('upper="1.308996939"', 'upper="1.4"', 1)  # sorts after
+    assert changed != urdf
+    (tmp_path / "robot.urdf").write_text(changed, encoding="utf-8")
+    default_toml_data["robot"]["urdf"] = "robot.urdf"
+    robot = build_robot(config_from_dict(default_toml_data, tmp_path))
+    with pytest.raises(ConstraintMismatchError, match="the robot's URDF differs"):
+        Stabiliser(cache, RuntimeConfig(), constraints=robot.cmap)
