@@ -1,14 +1,17 @@
 """The every-facet rule (issue 12, item 1): a configuration is stable only if it meets the
-constraints on every facet it can rest on, checked against an independent hull reference."""
+constraints on every facet it can rest on, checked against the support rule's reference
+(:mod:`hexrun.model.support_reference`) on tips and CoM from pinocchio, and cuboids and
+angles checked here with rotations built in the tests."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
+from geometry_helpers import rot_x, rot_y
 from pin_reference import pin_evaluate, pin_reference
-from reference_stability import Limits, boundary_distance, reference_inside, resting_facets
 
 from hexgait import TripodGait
 from hexrun.artefact.reader import load
@@ -16,10 +19,54 @@ from hexrun.artefact.schema import SCHEMA_VERSION
 from hexrun.config import RuntimeConfig
 from hexrun.model.robot import Robot
 from hexrun.model.support import SupportPredictor
+from hexrun.model.support_reference import Facet, resting_facets_reference
 from hexrun.stabiliser import Stabiliser
 
 DATA = Path(__file__).resolve().parent / "data"
 H = 0.35  # [m]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Constraints of one set, SI units: cuboid centres (L, 3) in L and half edges (3,)."""
+
+    centres: np.ndarray
+    half: np.ndarray
+    roll_limit: float
+    pitch_limit: float
+    mode: str
+    min_margin: float
+    contact_tol: float
+
+
+def reference_inside(tips: np.ndarray, facets: list[Facet], limits: Limits) -> bool:
+    """Membership under the every-facet rule for one configuration resting on these facets."""
+    if not facets:
+        return False
+    for f in facets:
+        if limits.min_margin > 0 and f.margin < limits.min_margin:
+            return False
+        if limits.mode != "tips" and (abs(f.roll) > limits.roll_limit
+                                      or abs(f.pitch) > limits.pitch_limit):
+            return False
+        if limits.mode != "orientation":
+            tips_local = tips @ (rot_y(f.pitch) @ rot_x(f.roll)).T
+            if np.any(np.abs(tips_local - limits.centres) > limits.half):
+                return False
+    return True
+
+
+def boundary_distance(tips: np.ndarray, com: np.ndarray, facets: list[Facet],
+                      limits: Limits) -> float:
+    """How close one configuration is to a threshold of the rule: the smallest slack of any
+    test on these (loosely found) facets [m or rad]; nearer than ~1e-7 may go either way."""
+    slack = [np.inf]
+    for f in facets:
+        slack += [abs(f.inside), abs(f.normal @ com + f.height), abs(f.margin - limits.min_margin),
+                  abs(abs(f.roll) - limits.roll_limit), abs(abs(f.pitch) - limits.pitch_limit)]
+        tips_local = tips @ (rot_y(f.pitch) @ rot_x(f.roll)).T
+        slack.append(float(np.min(np.abs(np.abs(tips_local - limits.centres) - limits.half))))
+    return float(min(slack))
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +90,7 @@ def limits_of(robot: Robot, inner: bool) -> Limits:
 
 
 @pytest.mark.parametrize("inner", [True, False], ids=["M_stable", "M_constr"])
-def test_membership_agrees_with_an_independent_hull_reference(
+def test_membership_agrees_with_the_reference(
         robot: Robot, sample: tuple[np.ndarray, np.ndarray, np.ndarray], inner: bool) -> None:
     Q, tips, com = sample
     limits = limits_of(robot, inner)
@@ -53,10 +100,11 @@ def test_membership_agrees_with_an_independent_hull_reference(
     old = legacy.in_stable(Q) if inner else legacy.in_constr(Q)
     checked = multi = differs = 0
     for k in range(len(Q)):
-        near = resting_facets(tips[k], com[k], limits.contact_tol, tol=1e-6)
-        if boundary_distance(tips[k], near, limits) < 1e-7:
+        near = resting_facets_reference(tips[k], com[k], limits.contact_tol, plane_tol=1e-6)
+        if boundary_distance(tips[k], com[k], near.facets, limits) < 1e-7:
             continue  # float rounding may decide either way
-        facets = [f for f in near if f.inside >= 0 and f.height > 0]
+        ref = resting_facets_reference(tips[k], com[k], limits.contact_tol)
+        facets = ref.facets if ref.rests else []
         want = reference_inside(tips[k], facets, limits)
         assert got[k] == want, k
         checked += 1
@@ -80,7 +128,7 @@ def two_facet_stance() -> tuple[np.ndarray, np.ndarray]:
 
 def test_support_reports_every_resting_facet_and_the_least_margin() -> None:
     tips, com = two_facet_stance()
-    ref = resting_facets(tips, com, 1e-3)
+    ref = resting_facets_reference(tips, com, 1e-3).facets
     assert len(ref) == 2 and all(f.inside > 0.005 for f in ref)  # the case the rule is about
     sp = SupportPredictor(6, 1e-3)
     s = sp.predict(tips[None], com[None], with_margin=True)

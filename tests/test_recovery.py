@@ -512,13 +512,14 @@ def test_make_trajectory(cache: StableCache, slips: list[Slip], planner: Recover
     assert np.all(tip_steps(cache, traj.q) <= 0.003)
 
 
-def test_validity_agrees_with_an_independent_support_reference(cache: StableCache,
+def test_validity_agrees_with_the_support_reference(cache: StableCache,
                                                                slips: list[Slip]) -> None:
-    """The validity rule's support clause, against pinocchio and scipy's hull (no hexrun):
-    a state the robot cannot rest on, with the margin on every facet, is invalid even when it
-    is no further from M_constr than the start (issue 12, item 8)."""
+    """The validity rule's support clause, against pinocchio's tips and the support rule's
+    reference: a state the robot cannot rest on, with the margin on every facet, is invalid
+    even when it is no further from M_constr than the start (issue 12, item 8)."""
     from pin_reference import pin_evaluate, pin_reference
-    from reference_stability import resting_facets
+
+    from hexrun.model.support_reference import resting_facets_reference
 
     ref = pin_reference(cache.urdf_text, cache.model.foot_frames)
     tol, margin = cache.cmap.support.contact_tol, cache.cmap.min_margin
@@ -533,12 +534,12 @@ def test_validity_agrees_with_an_independent_support_reference(cache: StableCach
         v = violation_scalar(cache.cmap, p, Q)
         fk = pin_evaluate(ref, cache.model.joint_names, Q)
         for k in range(len(Q)):
-            loose = resting_facets(fk.tips[k], fk.com[k], tol, tol=1e-6)
-            near = [abs(f.inside) for f in loose] + [abs(f.margin - margin) for f in loose]
+            loose = resting_facets_reference(fk.tips[k], fk.com[k], tol, plane_tol=1e-6)
+            near = [abs(f.inside) for f in loose.facets] + [abs(f.margin - margin)
+                                                            for f in loose.facets]
             if min(near, default=1.0) < 1e-7 or abs(v[k] - p.start_violation) < 1e-7:
                 continue  # a boundary either way in float
-            facets = [f for f in loose if f.inside >= 0 and f.height > 0]
-            supported = bool(facets) and all(f.margin >= margin for f in facets)
+            supported = resting_facets_reference(fk.tips[k], fk.com[k], tol, margin).stable
             want = (supported or not p.start_supported) \
                 and v[k] <= p.start_violation + VIOLATION_SLACK
             assert got[k] == want, (k, supported, v[k], p.start_violation)

@@ -1,10 +1,12 @@
-"""hexcache's compiled validity kernel decides exactly as hexrun's numpy reference.
+"""hexcache's compiled validity kernel decides exactly as hexrun's numpy code.
 
-The reference is hexrun's own ``ConstraintMap.in_stable`` (whatever rule hexrun implements),
-so a change of hexrun's support or constraint rule that the kernel does not follow fails
-here. States: the default robot near its gait cycle (every mode, with and without a stability
-margin), two generated robots of other shapes, and every edge of the golden artefact plus
-edges the RRT would propose from its nodes. The build without numba is checked end to end.
+The comparison is with hexrun's own ``ConstraintMap.in_stable`` (whatever rule hexrun
+implements), so a change of hexrun's support or constraint rule that the kernel does not
+follow fails here (both are checked against the support rule's reference,
+:mod:`hexrun.model.support_reference`, in tests/test_support_reference.py). States: the
+default robot near its gait cycle (every mode, with and without a stability margin), two
+generated robots of other shapes, and every edge of the golden artefact plus edges the RRT
+would propose from its nodes. The build without numba is checked end to end.
 """
 
 from __future__ import annotations

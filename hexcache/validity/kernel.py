@@ -8,7 +8,8 @@ constraints must hold on: :func:`facets_to_check`), the orientation from each fa
 the cuboids and Theta of the mode, and the stability margin of each facet when one is
 required (:meth:`hexrun.model.support.SupportPredictor._facet_margins`). The arithmetic follows
 the numpy code operation by operation; see docs/method.md (compiled validity kernel) for
-what is and is not bit-equal.
+what is and is not bit-equal. Like the numpy code it is a fast path of the support rule's
+reference, :mod:`hexrun.model.support_reference` (tests/test_support_reference.py).
 Importing this module imports numba: use :mod:`hexcache.validity.checker` instead.
 """
 

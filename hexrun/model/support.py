@@ -1,11 +1,12 @@
 """How the robot can rest on planar ground: its resting facets, predicted from the foot tips.
 
-This module is the reference implementation of the support rule (stated exactly in
-:class:`SupportPredictor`; the reasoning is in docs/method.md, section 4): every tip triple
-is tested as a plane the robot could rest on, in the body frame B and vectorised over a
-batch, and a configuration is supported only if it can rest somewhere and is stable enough
-on *every* facet it could rest on. The ground normal of a facet, seen from B, gives the
-body's roll and pitch about L on that facet (:func:`roll_pitch_from_normal`).
+This module is the fast path of the support rule (stated in :class:`SupportPredictor`, read
+most plainly in :mod:`hexrun.model.support_reference`, the reference it is tested against;
+the reasoning is in docs/method.md, section 4): every tip triple is tested as a plane the
+robot could rest on, in the body frame B and vectorised over a batch, and a configuration is
+supported only if it can rest somewhere and is stable enough on *every* facet it could rest
+on. The ground normal of a facet, seen from B, gives the body's roll and pitch about L on
+that facet (:func:`roll_pitch_from_normal`).
 """
 
 from __future__ import annotations
@@ -106,8 +107,11 @@ class SupportPredictor:
     a supported configuration whose tips and angles meet the constraints on *every* facet,
     each with its own roll and pitch (``facet_roll``, ``facet_pitch``).
 
-    This code is the reference: hexcache's compiled kernel (``hexcache/validity/kernel.py``)
-    reproduces it, and tests/test_validity_kernel.py fails when the two decide differently.
+    This class is the fast path tested against :mod:`hexrun.model.support_reference` (a
+    loop per configuration, the rule's plainest form), as is hexcache's compiled kernel
+    (``hexcache/validity/kernel.py``): tests/test_support_reference.py fails when either
+    disagrees with the reference, and tests/test_validity_kernel.py when the kernel's
+    decisions differ from this class's.
 
     *Computation.* A call costs a fixed number of numpy calls whatever the batch (in passes
     of at most 256 configurations): the points of a batch (tips, CoM, zero) are the columns
