@@ -75,11 +75,14 @@ def resting_facets_reference(tips_in_body: np.ndarray, com_in_body: np.ndarray,
         above = norm > NO_PLANE and all(normal @ (tips[k] - a) >= -plane_tol * norm
                                         for k in range(L) if k not in triple)
         inside = _triangle_distance(raw, norm, [a, b, c], com)
-        rests = above and inside >= -plane_tol
+        holds.append(above and inside >= -plane_tol)  # a resting facet
         planes.append((normal, norm, inside))
-        holds.append(rests)
-        # primary facet: the least tilted resting one; with none, the nearest to resting
-        scores.append(10.0 + normal[2] / norm if rests else np.tanh(inside) if above else -np.inf)
+        # primary facet: the least tilted resting one (10 + cos tilt); with none, the one
+        # nearest to resting (tanh(inside) in (-1, 1)) among those with every tip above
+        if holds[-1]:
+            scores.append(10.0 + normal[2] / norm)
+        else:
+            scores.append(np.tanh(inside) if above else -np.inf)
     best = max(range(len(triples)), key=scores.__getitem__)  # the first of equal scores
     rests = any(holds)
     chosen = [t for t in range(len(triples)) if holds[t]] if every_facet and rests else [best]
