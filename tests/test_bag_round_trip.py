@@ -3,6 +3,7 @@ and replayed by ``hexcache replay``, gives the closed-loop run's detections."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from hexcache.bags.replay import ReplayOptions, replay_bag
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
 from hexrun.model.robot import Robot
+from hexsim.control.controller import SIM_PLAN_BUDGET
 from hexsim.experiment import Episode, Setup, Trial, run_episode
 from hexsim.experiment.legs import quick_legs
 from hexsim.io.bag import bag_name, write_run_bag
@@ -42,10 +44,14 @@ def test_replaying_a_simulated_slip_gives_the_closed_loop_detections(
     assert ep.streams is not None
     bag = write_run_bag(tmp_path / bag_name("slip", fmt), fmt, ep.streams,
                         setup.robot.model.joint_names)
-    runtime = replace(setup.config.runtime, mode="both", seed=SEED)  # as the controller ran it
+    # as the controller ran it: its planning cap (SIM_PLAN_BUDGET) never fires, so that the
+    # replay does not depend on the machine's load either
+    runtime = replace(setup.config.runtime, mode="both", seed=SEED, plan_budget=SIM_PLAN_BUDGET)
     report = replay_bag(setup.cache, runtime, bag, tmp_path / "replay",
                         ReplayOptions(plot=False))
     s = report.summary
+    events = [json.loads(line) for line in report.files["events"].read_text().splitlines()]
+    assert not any(e.get("capped") for e in events + ep.events if e["event"] == "attempt")
     assert s["path_done"] == "reported"  # the executor's reports, from the bag
     replayed = [(d["t"], d["legs"], d["angles"]) for d in s["detections"]]
     assert [(legs, angles) for _, legs, angles in replayed] == \

@@ -5,6 +5,11 @@ SIGTERM and a killed worker, mid-forest and mid-write, leave no partial artefact
 temporary file and no worker process, and an earlier artefact at the output path
 byte-identical; a full disk (RLIMIT_FSIZE in the child) or an unwritable folder gives one
 clear line and exit code 1.
+
+Every child starts with SIGINT's default disposition, as from a shell prompt, however the
+suite was started: a suite run in the background (``nohup pytest ... &``, some CI runners)
+ignores SIGINT, children inherit that, and a build started so keeps ignoring it on purpose
+(:func:`test_a_build_started_with_sigint_ignored_keeps_ignoring_it`).
 """
 
 from __future__ import annotations
@@ -35,16 +40,18 @@ LONG = ["--seeds", "4", "--nodes-per-tree", "3000", "--jobs", "2", "--quiet"]  #
 SHORT = ["--seeds", "4", "--nodes-per-tree", "25", "--jobs", "2", "--quiet"]
 INTERRUPTED = "interrupted: nothing was written\n"
 
-# The CLI with a slow disk: every dataset takes 0.2 s to write, and a marker file appears
-# when writing starts, so a signal can be aimed at the write phase.
+# The CLI with a disk that stalls on the first dataset until a signal comes (a hang guard
+# of a minute), and a marker file that appears then: the signal always hits the write
+# phase, however long the test takes to send it.
 SLOW_WRITE = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     import hexcache.writer as writer
     real, marker = writer._dataset, Path(sys.argv.pop(1))
     def slow(f, name, arr):
-        marker.touch()
-        time.sleep(0.2)
+        if not marker.exists():
+            marker.touch()
+            time.sleep(60)  # the signal handler's KeyboardInterrupt ends it
         real(f, name, arr)
     writer._dataset = slow
     from hexcache.cli import app
@@ -123,10 +130,29 @@ def earlier(tmp_path: Path) -> Path:
     return Path(shutil.copy(GOLDEN, tmp_path / "cache.h5"))
 
 
-def _build(out: Path, args: list[str], **popen: object) -> subprocess.Popen[str]:
-    return subprocess.Popen([str(HEXCACHE), "build", str(CONFIG), "--out", str(out), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+def _sigint(disposition: signal.Handlers, then: Callable[[], None] | None = None
+            ) -> Callable[[], None]:
+    """A ``preexec_fn``: in the child before exec, SIGINT's disposition (SIG_DFL: as a
+    command typed at a shell prompt gets it, whatever this process has), then ``then``."""
+    def preexec() -> None:
+        signal.signal(signal.SIGINT, disposition)
+        if then is not None:
+            then()
+
+    return preexec
+
+
+def _spawn(cmd: list[str], *, preexec_fn: Callable[[], None] | None = None,
+           sigint: signal.Handlers = signal.SIG_DFL, **popen: object
+           ) -> subprocess.Popen[str]:
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_sigint(sigint, preexec_fn),
                             **popen)  # type: ignore[call-overload]
+
+
+def _build(out: Path, args: list[str], **popen: object) -> subprocess.Popen[str]:
+    return _spawn([str(HEXCACHE), "build", str(CONFIG), "--out", str(out), *args],
+                  **popen)  # type: ignore[arg-type]
 
 
 def _finish(proc: subprocess.Popen[str]) -> tuple[int, str, str]:
@@ -180,9 +206,8 @@ def test_interrupting_the_write_leaves_the_earlier_artefact(sig: signal.Signals,
                                                             earlier: Path) -> None:
     before = earlier.read_bytes()
     marker = earlier.with_name("writing")
-    proc = subprocess.Popen(
-        [sys.executable, "-c", SLOW_WRITE, str(marker), "build", str(CONFIG), "--out",
-         str(earlier), *SHORT], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _spawn([sys.executable, "-c", SLOW_WRITE, str(marker), "build", str(CONFIG),
+                   "--out", str(earlier), *SHORT])
     _wait_for(marker.exists)  # the first dataset is being written into the temporary file
     assert [p.name for p in earlier.parent.glob(".cache.h5.*.tmp")]
     proc.send_signal(sig)
@@ -281,13 +306,32 @@ SIGNAL_AFTER_WRITE = textwrap.dedent("""
 def test_a_signal_after_the_write_says_the_artefact_was_written(sig: str,
                                                                earlier: Path) -> None:
     before = earlier.read_bytes()
-    proc = subprocess.Popen([sys.executable, "-c", SIGNAL_AFTER_WRITE, sig, "build",
-                             str(CONFIG), "--out", str(earlier), *SHORT],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _spawn([sys.executable, "-c", SIGNAL_AFTER_WRITE, sig, "build", str(CONFIG),
+                   "--out", str(earlier), *SHORT])
     code, out, err = _finish(proc)
     assert code == 130 and out == ""
     assert err == f"interrupted after {earlier} was written (it is complete)\n", err
     assert earlier.read_bytes() != before and load(earlier).n_points == 100
+
+
+def test_a_build_started_with_sigint_ignored_keeps_ignoring_it(earlier: Path) -> None:
+    """A command a script starts in the background (``cmd &``: the shell ignores SIGINT in
+    it, so that the terminal's Ctrl-C stops the foreground job only) inherits SIGINT
+    ignored, and the build, like Python and any POSIX program, leaves it so: SIGINT does not
+    stop it; SIGTERM (``kill``) still stops it cleanly."""
+    before = earlier.read_bytes()
+    proc = _spawn([sys.executable, "-c", SIGNAL_AFTER_WRITE, "SIGINT", "build", str(CONFIG),
+                   "--out", str(earlier), *SHORT], sigint=signal.SIG_IGN)
+    code, out, err = _finish(proc)
+    assert (code, err) == (0, ""), err
+    assert out.startswith("built ")
+    assert earlier.read_bytes() != before and load(earlier).n_points == 100
+    earlier.write_bytes(before)
+    proc = _spawn([sys.executable, "-c", SIGNAL_AFTER_WRITE, "SIGTERM", "build", str(CONFIG),
+                   "--out", str(earlier), *SHORT], sigint=signal.SIG_IGN)
+    code, out, err = _finish(proc)
+    assert (code, out) == (130, "")
+    assert err == f"interrupted after {earlier} was written (it is complete)\n", err
 
 
 @pytest.mark.slow
@@ -359,7 +403,7 @@ def test_a_signal_inside_a_finaliser_prints_no_traceback() -> None:
                 print("raised again:", exc)
         ''')
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
+                          timeout=60, preexec_fn=_sigint(signal.SIG_DFL))
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
     assert done.stdout == "raised again: signal SIGINT\n"

@@ -72,8 +72,10 @@ def test_every_mutation_family_runs(golden: Any, out: Path) -> None:
 def test_the_watcher_records_crashes_and_hangs_and_goes_on(tmp_path: Path) -> None:
     report = tmp_path / "fuzz.json"
     env = {**os.environ, "HEXSTAB_FUZZ_SELFTEST": "3:crash,7:hang"}
+    # the watcher's patience: far above a worker's start-up and a case's load on a loaded
+    # machine (with 2 s a slow start-up was a "hang"), far below the selftest's hour
     run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), "--fuzz", "12",
-                          "--jobs", "1", "--timeout", "2", "--json", str(report)],
+                          "--jobs", "1", "--timeout", "10", "--json", str(report)],
                          capture_output=True, text=True, timeout=300, check=False, env=env)
     result = json.loads(report.read_text())["fuzz"]
     assert run.returncode == 1  # failures found

@@ -21,6 +21,7 @@ from hexrun.detect.ground import GroundPlane
 from hexrun.stabiliser import Kind, Stabiliser
 
 DEG = math.pi / 180
+UNCAPPED = 30.0  # [s] a planning cap that never fires here: the planner reports it
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +84,7 @@ def test_walking_onto_a_slope_gives_no_false_detection(cache: StableCache) -> No
 
 def test_a_slip_on_a_slope_is_detected_and_recovered(cache: StableCache) -> None:
     slope = SLOPES["diagonal 10"]
-    stab = Stabiliser(cache, RuntimeConfig())
+    stab = Stabiliser(cache, RuntimeConfig(plan_budget=UNCAPPED))  # not the machine's load
     stream = Stream(stab, cache)
     stream.run(3.0, gait(cache), on(cache, lambda t: slope))
     q = stream.q
@@ -95,6 +96,7 @@ def test_a_slip_on_a_slope_is_detected_and_recovered(cache: StableCache) -> None
     assert stab.log.counts["detected"] == 1
     kinds = [d.kind for d in decisions]
     assert Kind.RECOVER in kinds and Kind.RESUME in kinds
+    assert not any(a["capped"] for a in stab.log.of("attempt"))
     resumed = next(d for d in decisions if d.kind is Kind.RESUME)
     assert resumed.executed_paths >= 1 and resumed.t_detect == stab.log.last["detected"]["t"]
     stab.close()

@@ -23,6 +23,7 @@ from hexrun.stabiliser import Kind, Stabiliser
 
 NAMES = {"lf": "leg0", "rf": "leg1", "lm": "leg2", "rm": "leg3", "lr": "leg4", "rr": "leg5"}
 MIRRORED = ("leg1", "leg3", "leg5")  # the right legs
+UNCAPPED = 30.0  # [s] a planning cap that never fires here: the planner reports it
 
 
 def mirrored_urdf(text: str) -> str:
@@ -114,7 +115,8 @@ def test_build_verify_and_recover_a_slip(mirrored: tuple[HexstabConfig, Path]) -
     build_cache(config, out, seeds=8, nodes_per_tree=80, jobs=2)
     assert inspection.verify(out) == []
     cache = load(out, check_points="all")
-    stab = Stabiliser(cache, RuntimeConfig(), constraints=build_robot(config).cmap)
+    stab = Stabiliser(cache, RuntimeConfig(plan_budget=UNCAPPED),  # not the machine's load
+                      constraints=build_robot(config).cmap)
     n, period = len(cache.cycle_q), cache.cycle_period
     level = (1.0, 0.0, 0.0, 0.0)
     t = 0.0
@@ -137,6 +139,7 @@ def test_build_verify_and_recover_a_slip(mirrored: tuple[HexstabConfig, Path]) -
         t += 0.01
         d = stab.on_imu(t, level)
     assert d.kind is Kind.RECOVER, stab.log.of("attempt")[-3:]
+    assert not any(a["capped"] for a in stab.log.of("attempt"))
     assert stab.log.of("detected")[0]["legs"] == [cache.model.leg_names[leg]]
     t_end = t + float(d.times[-1])
     stab.on_path_done(t_end)

@@ -8,6 +8,7 @@ along the ground in L (IK re-solved for that leg), kept only when outside M_cons
 from __future__ import annotations
 
 import dataclasses
+import platform
 import subprocess
 import sys
 import textwrap
@@ -381,8 +382,9 @@ def test_internal_failures_give_error_and_the_planner_recovers(
 
     with monkeypatch.context() as m:
         m.setattr(rq, "validity", fails_inside_solve)
-        res = tree_planner.plan(p, BUDGET)
+        res = tree_planner.plan(p, NO_CAP)  # a fired cap would refuse the check instead
     assert res.status == "error" and "injected checker failure" in res.message
+    assert not res.capped and calls["n"] == 2  # the first check inside solve() raised
 
     res = tree_planner.plan(p, NO_CAP)  # the same planner works again
     assert res.status == "solved", res.message
@@ -403,16 +405,29 @@ def test_ompl_is_seeded_once_per_process(cache: StableCache) -> None:
 
 
 LEAK_SCRIPT = """
-import sys, numpy as np
+import ctypes, sys, numpy as np
 sys.path.insert(0, {tests!r})
 from test_recovery import synthetic_slips, problem_for
+import hexrun.recovery.ompl_planner as op
 from hexrun.artefact.reader import load
 from hexrun.recovery import RecoveryPlanner
 
-def rss_kb():
-    with open("/proc/self/status") as f:
-        return next(int(l.split()[1]) for l in f if l.startswith("VmRSS"))
+class MallInfo2(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in (
+        "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks",
+        "fordblks", "keepcost")]
 
+libc = ctypes.CDLL(None)
+libc.mallinfo2.restype = MallInfo2
+
+def heap():
+    # bytes malloc has handed out and not had back (OMPL's C++, numpy's data) and Python's
+    # allocated blocks: what the code allocated, not what the kernel keeps resident
+    m = libc.mallinfo2()
+    return m.uordblks + m.hblkhd, sys.getallocatedblocks()
+
+if {leak!r}:  # the negative control: OMPL's trees are never cleared between queries
+    op.RecoveryPlanner._release = lambda self: setattr(self._query, "problem", None)
 cache = load({artefact!r})
 slips = synthetic_slips(cache, 6, seed=5)
 problems = [problem_for(cache, s) for s in slips]
@@ -424,27 +439,54 @@ PLANNER = RecoveryPlanner(cache.cmap, seed=0, straight_line_first=False)  # a gl
 closed = RecoveryPlanner(cache.cmap, seed=0)
 closed.plan(problems[0], 0.05)
 closed.close()
-n, solved, marks = {n}, 0, []
+n, solved, capped, marks = {n}, 0, 0, []
 for i in range(n):
     if i == n // 10:
-        marks.append(rss_kb())
-    solved += PLANNER.plan(problems[i % len(problems)], 0.05).status == "solved"
-marks.append(rss_kb())
-print(solved, marks[0], marks[1])
+        marks.append(heap())
+    r = PLANNER.plan(problems[i % len(problems)], {budget!r})
+    solved += r.status == "solved"
+    capped += r.capped
+    del r
+marks.append(heap())
+print(solved, capped, *marks[0], *marks[1])
 """
 
 
-def test_no_leak_messages_and_constant_memory_over_1000_plans(cache: StableCache) -> None:
-    n = 1000
+def _plans_in_a_fresh_process(cache: StableCache, n: int, *, leak: bool = False
+                              ) -> tuple[int, int, int, int, str]:
+    """n plans in a fresh process: (solved, capped, C-heap growth [bytes], Python-block
+    growth) from plan n/10 to the end, and its stderr."""
     code = textwrap.dedent(LEAK_SCRIPT).format(tests=str(Path(__file__).parent),
-                                               artefact=str(cache.path), n=n)
+                                               artefact=str(cache.path), n=n, leak=leak,
+                                               budget=NO_CAP)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, cwd=ROOT)
+                         timeout=300, cwd=ROOT)  # a hang guard, not a speed figure
     assert out.returncode == 0, out.stderr
-    assert "leaked" not in out.stderr, out.stderr[:2000]
-    solved, before, after = (int(v) for v in out.stdout.split())
+    solved, capped, heap0, blocks0, heap1, blocks1 = (int(v) for v in out.stdout.split())
+    return solved, capped, heap1 - heap0, blocks1 - blocks0, out.stderr
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's mallinfo2")
+def test_no_leak_messages_and_constant_memory_over_1000_plans(cache: StableCache) -> None:
+    """Memory is judged by what the process allocated (glibc's bytes in use, Python's
+    allocated blocks), not by VmRSS, which the allocator and the machine's load move; the
+    work is fixed (no cap in reach), so the same plans run however loaded the machine."""
+    n = 1000
+    solved, capped, heap, blocks, stderr = _plans_in_a_fresh_process(cache, n)
+    assert "leaked" not in stderr, stderr[:2000]
+    assert capped == 0  # the planner's own report: the budget never cut a plan short
     assert solved >= 0.9 * n
-    assert after - before < 1024, f"RSS grew {after - before} kB over {0.9 * n:.0f} plans"
+    assert heap < 256 * 1024, f"the C heap grew by {heap} bytes over {0.9 * n:.0f} plans"
+    assert blocks < 100, f"{blocks} more Python blocks after {0.9 * n:.0f} plans"
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's mallinfo2")
+def test_the_memory_check_would_see_trees_kept_between_plans(cache: StableCache) -> None:
+    """Negative control: with OMPL's trees not cleared after each query, the measure of the
+    test above grows past its bound within 100 plans."""
+    _, capped, heap, _, _ = _plans_in_a_fresh_process(cache, 110, leak=True)
+    assert capped == 0
+    assert heap > 256 * 1024, heap
 
 
 # --------------------------------------------------------------------------- trajectory
@@ -477,8 +519,8 @@ def test_densify_bounds_the_tip_motion_and_keeps_the_states(cache: StableCache) 
 def test_densify_a_planned_path(cache: StableCache, slips: list[Slip],
                                 tree_planner: RecoveryPlanner) -> None:
     p = problem_for(cache, slips[2])
-    res = tree_planner.plan(p, BUDGET)
-    assert res.status == "solved"
+    res = tree_planner.plan(p, NO_CAP)
+    assert res.status == "solved" and not res.capped, res.message
     dense = densify(cache.model, res.path, 0.003)
     assert np.all(tip_steps(cache, dense) <= 0.003)
     assert np.array_equal(dense[0], p.start) and np.array_equal(dense[-1], p.goal)
@@ -505,7 +547,8 @@ def test_time_parameterise_respects_the_speed_limit_exactly() -> None:
 
 def test_make_trajectory(cache: StableCache, slips: list[Slip], planner: RecoveryPlanner) -> None:
     p = problem_for(cache, slips[3])
-    res = planner.plan(p, BUDGET)
+    res = planner.plan(p, NO_CAP)
+    assert res.status == "solved" and not res.capped, res.message
     traj = make_trajectory(cache.model, res.path, tip_step=0.003, joint_speed=2.0)
     assert len(traj.q) == len(traj.t) and traj.t[0] == 0.0
     assert np.all(np.abs(np.diff(traj.q, axis=0)) <= 2.0 * np.diff(traj.t)[:, None])

@@ -10,11 +10,12 @@ runs the whole list through the command line.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import struct
 import subprocess
 import sys
-import textwrap
+import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 
@@ -337,28 +338,39 @@ def test_absurd_sizes_are_refused_before_any_data_is_read(case: str, copy: Path,
     assert reads == []
 
 
-_PEAK_RSS = textwrap.dedent("""
-    import resource, sys
-    from hexrun.artefact.reader import load
-    from hexrun.errors import ArtefactError
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+def _peak_allocated(fn: Callable[[], object]) -> int:
+    """The most memory Python and numpy (h5py reads into numpy arrays) held above the start
+    while ``fn`` ran [bytes]: tracemalloc counts what the code allocated, the same on every
+    run, where the peak RSS moves with the allocator and the machine."""
+    tracing = tracemalloc.is_tracing()
+    if not tracing:
+        tracemalloc.start()
     try:
-        load(sys.argv[1])
-    except ArtefactError as exc:
-        print(type(exc).__name__)
-    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before)
-""")
+        base = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        with contextlib.suppress(ArtefactError):
+            fn()
+        return tracemalloc.get_traced_memory()[1] - base
+    finally:
+        if not tracing:
+            tracemalloc.stop()
 
 
 @pytest.mark.parametrize("case", ["count_of_1e12_points", "dataset_declaring_1e12_rows",
                                   "dataset_declaring_1e7_unwritten_rows", "compressed_bomb"])
 def test_absurd_sizes_do_not_raise_peak_memory(case: str, copy: Path) -> None:
     CASES[case][0](copy)
-    run = subprocess.run([sys.executable, "-c", _PEAK_RSS, str(copy)], capture_output=True,
-                         text=True, timeout=120, check=True)
-    name, growth_kib = run.stdout.split()
-    assert name == "ArtefactStructureError"
-    assert int(growth_kib) < 16 * 1024, f"peak RSS grew by {int(growth_kib) / 1024:.0f} MiB"
+    _refused(copy, ArtefactStructureError, CASES[case][2])
+    peak = _peak_allocated(lambda: load(copy))
+    assert peak < 2**20, f"the refused load allocated {peak / 2**20:.1f} MiB at its peak"
+
+
+def test_the_peak_memory_check_sees_a_bomb_read_in_full(copy: Path) -> None:
+    """Negative control: reading the compressed bomb (32 MB of zeros) is seen in full."""
+    CASES["compressed_bomb"][0](copy)
+    with h5py.File(copy, "r") as f:
+        bomb = f[f"{schema.G_INDEX}/bomb"]
+        assert _peak_allocated(lambda: bomb[()]) >= bomb.nbytes == 32 * 10**6
 
 
 # --------------------------------------------------------------------------- HDF5 hazards

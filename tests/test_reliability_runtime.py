@@ -9,7 +9,8 @@
 - Planner trouble: every candidate unreachable, a budget too small, OMPL raising: the
   stabiliser holds, tries the next candidate on each call and logs why.
 - A walk with a slip every ~20 s, each recovery executed along its path, in a fresh
-  process: VmRSS flat, the stable list within its bound, no nanobind leak report at exit.
+  process: Python's allocated blocks flat, the stable list within its bound, no nanobind
+  leak report at exit, no planning attempt cut short by the cap (the planner's report).
   Two simulated minutes here, one hour in the slow run.
 """
 
@@ -36,6 +37,7 @@ from hexrun.config import RuntimeConfig
 from hexrun.stabiliser import Decision, Kind, Stabiliser
 
 PLAN_BUDGET = 0.02  # [s] per attempt in the random sequences
+UNCAPPED = 30.0  # [s] a planning cap that never fires here: the planner reports it
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 SEEN: dict[str, Any] = {"max_call_s": 0.0, "slowest": "", "calls": 0, "sequences": 0}
 
@@ -246,7 +248,8 @@ class _Exploding:
 @pytest.mark.parametrize("where", ["solve", "validity_callback", "plan"])
 def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCache,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    stab, t, q = _slipped(cache, RuntimeConfig(straight_line_first=False, candidate_order="paper"))
+    stab, t, q = _slipped(cache, RuntimeConfig(straight_line_first=False, candidate_order="paper",
+                                               plan_budget=UNCAPPED))  # not the machine's load
     if where == "solve":
         monkeypatch.setattr(stab._planner, "_planner", _Exploding())
     elif where == "validity_callback":  # raised inside OMPL's motion validator
@@ -271,14 +274,37 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
     assert all("bad_cast" in a["message"] for a in attempts), attempts[0]
     monkeypatch.undo()
     assert Kind.RECOVER in {d.kind for d in _hold_on(stab, t + 1.0, q, 10)}
+    assert not any(a.get("capped") for a in stab.log.of("attempt"))
     stab.close()
 
 
 # --------------------------------------------------------------------------- long walk
+_LONG_WALK = textwrap.dedent("""
+    import json, sys
+    sys.path.insert(0, sys.argv[3])
+    import _sensor_streams as ss
+    import hexrun.recovery.ompl_planner as op
+    from hexrun.artefact.reader import load
+    from hexrun.config import RuntimeConfig
+    real, capped = op.RecoveryPlanner.plan, []
+    def plan(self, problem, budget_s):  # the planner's own report of every attempt
+        result = real(self, problem, budget_s)
+        capped.append(result.capped)
+        return result
+    op.RecoveryPlanner.plan = plan
+    # bench/reliability.py --long-run-worker with a planning cap that never fires, so that
+    # every recovery is the same however loaded the machine
+    config = RuntimeConfig(seed=0, plan_budget=float(sys.argv[4]))
+    r = ss.long_walk(load(sys.argv[2]), float(sys.argv[1]), config=config, seed=0)
+    r["attempts"], r["capped"] = len(capped), sum(capped)
+    print(json.dumps(r))
+""")
+
+
 def _long_run(artefact: Path, seconds: float) -> tuple[dict[str, Any], str]:
-    run = subprocess.run([sys.executable, str(BENCH / "reliability.py"), "--long-run-worker",
-                          str(seconds), "--artefact", str(artefact)], capture_output=True,
-                         text=True, timeout=1200, check=True)
+    run = subprocess.run([sys.executable, "-c", _LONG_WALK, str(seconds), str(artefact),
+                          str(BENCH), str(UNCAPPED)], capture_output=True, text=True,
+                         timeout=1200, check=True)  # a hang guard, not a speed figure
     return json.loads(run.stdout), run.stderr
 
 
@@ -294,6 +320,7 @@ def _check_long_run(r: dict[str, Any], stderr: str, *, max_growth_blocks: int) -
           f"{r['stable_list_max']}")
     assert "leaked" not in stderr, stderr[-2000:]
     assert r["stable_list_max"] <= r["stable_list_bound"]
+    assert r["attempts"] >= r["slips"] and r["capped"] == 0  # no recovery depends on load
     assert r["slips"] >= r["simulated_s"] / 30 and r["recovered"] == r["slips"]
     assert set(r["faults"]) <= {"waiting for joints", "waiting for IMU"}
     assert blocks[-1] - blocks[1] < max_growth_blocks, blocks
