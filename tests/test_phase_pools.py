@@ -111,3 +111,62 @@ def test_a_pool_scale_must_be_off_or_above_one(scale: float) -> None:
         runtime_from_dict({"list_pool_scale": scale})
     assert runtime_from_dict({"list_pool_scale": 0}).list_pool_scale == 0
     assert dataclasses.replace(RuntimeConfig(), list_pool_leaves=8).list_pool_leaves == 8
+
+
+def test_the_pools_check_their_arguments(cache: StableCache) -> None:
+    for radius, scale, leaves in ((0.15, 3.0, 0), (0.15, 1.0, 8), (0.0, 3.0, 8),
+                                  (-0.1, 3.0, 8)):
+        with pytest.raises(ConfigError, match="list_pool_scale"):
+            PhasePools(cache.index, cache.cycle_q, radius, scale, leaves)
+    pools = PhasePools(cache.index, cache.cycle_q, 0.15, 1.001, 1)  # the smallest allowed
+    assert pools.leaf_counts().max() == 1
+    assert (pools.answered, pools.missed, pools.last_sample) == (0, 0, -1)  # a fresh start
+
+
+def test_a_pool_at_the_leaf_limit_is_whole(cache: StableCache) -> None:
+    most = int(PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, 10_000).leaf_counts().max())
+    whole = PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, most)
+    assert whole.exact and whole.subsampled == 0
+    cut = PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, most - 1)
+    assert not cut.exact and cut.subsampled >= 1
+
+
+def test_a_covering_hint_answers_from_its_own_pool(cache: StableCache) -> None:
+    """The tracker's phase is tried first, also at the cycle's first and last samples: with
+    cut pools (each a different subset) the hint's pool answers, not the nearest sample's."""
+    n = len(cache.cycle_q)
+    for h in (0, 1, n // 2, n - 1):
+        pools = PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, 2, seed=3)
+        x = cache.cycle_q[h] + 0.55 * (cache.cycle_q[(h + 1) % n] - cache.cycle_q[h])
+        assert pools.query(x, 0.15, hint=h) is not None
+        assert pools.last_sample == h
+        assert pools.query(x, 0.15) is not None  # no hint: the nearest (h + 1) answers
+        assert pools.last_sample == (h + 1) % n
+    pools.query(np.full(cache.nq, 9.0), 0.15)
+    assert pools.missed == 1
+
+
+def test_pools_on_a_dense_cloud_answer_exactly_up_to_their_reach() -> None:
+    """Many points near a synthetic cycle, queries placed just inside the pools' reach of a
+    cycle sample: every answer equals brute force (a reach too long, or a pool too short,
+    misses points at the pool's edge)."""
+    rng = np.random.default_rng(11)
+    phase = np.linspace(0.0, 2 * np.pi, 90, endpoint=False)
+    cycle = np.stack([np.cos(phase), np.sin(phase), 0.3 * np.cos(2 * phase),
+                      0.3 * np.sin(2 * phase), 0.2 * np.cos(3 * phase), np.zeros(90)], axis=1)
+    points = cycle[rng.integers(0, 90, 40_000)] + rng.normal(0.0, 0.08, (40_000, 6))
+    index = KDIndex.build(points, leaf_size=8)
+    r = 0.1
+    pools = PhasePools(index, cycle, r, 2.0, 10**6)
+    assert pools.exact
+    wrong = answered = 0
+    for i in rng.integers(0, 90, 400):
+        u = rng.normal(size=6)
+        x = cycle[i] + u / np.linalg.norm(u) * pools.reach * rng.uniform(0.95, 1.0)
+        got = pools.query(x, r, hint=int(i))
+        if got is None:
+            continue
+        answered += 1
+        want = np.flatnonzero(np.linalg.norm(points - x, axis=1) <= r)
+        wrong += not np.array_equal(got, want)
+    assert answered > 350 and wrong == 0

@@ -75,6 +75,11 @@ class PhasePools:
         """Every pool holds its whole neighbourhood: answers equal the KD query's."""
         return self.subsampled == 0
 
+    @property
+    def last_sample(self) -> int:
+        """The cycle sample whose pool answered the last query (-1: none yet)."""
+        return self._last
+
     def leaf_counts(self) -> np.ndarray:
         """(n,) KD-tree leaves per pool."""
         return np.array([len(g.leaves) for g in self._regions])
