@@ -30,9 +30,9 @@ from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.experiment import setup_for, world_from_config
-from hexsim.experiment.metrics import mean_finite, median_finite
-from hexsim.experiment.protocol import run_trials
-from hexsim.experiment.trial import Trial, trial_offset, trial_seed
+from hexsim.experiment.analysis.metrics import mean_finite, median_finite
+from hexsim.experiment.run.protocol import run_trials
+from hexsim.experiment.scenario.trial import Trial, trial_offset, trial_seed
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "phantomx_tripod.toml"

@@ -32,7 +32,7 @@ from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Trial, run_episode, setup_for
-from hexsim.experiment.trial import trial_offset, trial_seed
+from hexsim.experiment.scenario.trial import trial_offset, trial_seed
 
 ROOT = Path(__file__).resolve().parents[1]
 CALLS: dict[str, list[tuple[float, int, int]]] = {"on_joints": [], "on_imu": []}

@@ -39,7 +39,7 @@ from hexgait import TripodGait
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol
-from hexsim.experiment.protocol import make_setup, run_protocol
+from hexsim.experiment.run.protocol import make_setup, run_protocol
 from hexsim.experiment.settings import world_from_config
 
 ROBOTS = {"test (tibia 250 mm)": HexapodSpec(),

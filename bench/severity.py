@@ -36,9 +36,9 @@ from _common import machine, write_json
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol, Setup, Trial, run_episode, world_from_config
-from hexsim.experiment.metrics import angle_stats
-from hexsim.experiment.placement import PLATE_LENGTH_STRIDES, PLATE_WIDTH_REACHES
-from hexsim.experiment.protocol import run_protocol
+from hexsim.experiment.analysis.metrics import angle_stats
+from hexsim.experiment.run.protocol import run_protocol
+from hexsim.experiment.scenario.placement import PLATE_LENGTH_STRIDES, PLATE_WIDTH_REACHES
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "phantomx_tripod.toml"

@@ -34,7 +34,7 @@ from hexrun.config import load_config
 from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
-from hexsim.experiment.trial import trial_offset, trial_seed
+from hexsim.experiment.scenario.trial import trial_offset, trial_seed
 from hexsim.world.sensors import JointSample
 
 ROOT = Path(__file__).resolve().parents[1]

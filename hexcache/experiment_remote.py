@@ -2,7 +2,7 @@
 
 The experiment's set-up (config, robot, the cache artefact's arrays, scenario, footholds:
 about 1.3 MB for the default robot and a small cache) is sent to every worker once; each task
-is one run, executed by hexsim's :func:`~hexsim.experiment.protocol.run_one` in a fresh forked
+is one run, executed by hexsim's :func:`~hexsim.experiment.run.protocol.run_one` in a fresh forked
 process on the worker (OMPL is seeded per run), and returns its row, traces and frames.
 """
 
@@ -15,9 +15,9 @@ import numpy as np
 from hexcache import __version__
 from hexcache.cluster import ClusterError, ClusterExecutor
 from hexcache.forked import run_forked
-from hexsim.experiment.protocol import MapRuns, Outcome, RunResult, run_one
-from hexsim.experiment.runner import Setup
-from hexsim.experiment.trial import Trial
+from hexsim.experiment.run.protocol import MapRuns, Outcome, RunResult, run_one
+from hexsim.experiment.run.runner import Setup
+from hexsim.experiment.scenario.trial import Trial
 
 
 def run_trial_task(setup: Setup, trial: Trial,

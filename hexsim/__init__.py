@@ -2,7 +2,7 @@
 
 Sub-packages, dependencies pointing down the list: ``world`` (URDF -> MuJoCo model,
 simulator, servo bus and sensors, terrain), ``control`` (executor, controller under test, PID
-baseline), ``experiment`` (scenario, runner, metrics, protocol, report), ``io`` (bags).
+baseline), ``experiment`` (scenario, run, analysis, report), ``io`` (bags).
 Importing hexsim does not import MuJoCo.
 """
 

@@ -17,7 +17,7 @@ from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
 from hexrun.model.robot import Robot
 from hexsim.experiment import Episode, Setup, Trial, run_episode
-from hexsim.experiment.legs import quick_legs
+from hexsim.experiment.scenario.legs import quick_legs
 from hexsim.io.bag import bag_name, write_run_bag
 
 SEED = 1000

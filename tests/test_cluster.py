@@ -174,7 +174,7 @@ def test_experiment_runs_on_the_cluster_as_locally(scheduler: str, tmp_path: Pat
     pytest.importorskip("mujoco")
     from hexcache.experiment_remote import runs_on_cluster
     from hexsim.experiment import Protocol
-    from hexsim.experiment.protocol import make_setup, run_protocol
+    from hexsim.experiment.run.protocol import make_setup, run_protocol
 
     cache = tmp_path / "cache.h5"
     build_cache(load_config(CONFIG), cache, seeds=12, nodes_per_tree=200, jobs=2)

@@ -39,8 +39,7 @@ from hexsim.experiment import (
     setup_for,
     write_report,
 )
-from hexsim.experiment.legs import POSITIONS, leg_positions, positions_of, quick_legs
-from hexsim.experiment.metrics import (
+from hexsim.experiment.analysis.metrics import (
     angle_stats,
     count_events,
     foot_travel,
@@ -50,9 +49,10 @@ from hexsim.experiment.metrics import (
     tilt_at,
     window_mask,
 )
-from hexsim.experiment.paper import PAPER_SIGMA, PAPER_TREC
-from hexsim.experiment.placement import PLATE_LENGTH_STRIDES, PLATE_OUTWARD_REACHES
-from hexsim.experiment.tables import sigma_table, trec_table
+from hexsim.experiment.analysis.paper import PAPER_SIGMA, PAPER_TREC
+from hexsim.experiment.report.tables import sigma_table, trec_table
+from hexsim.experiment.scenario.legs import POSITIONS, leg_positions, positions_of, quick_legs
+from hexsim.experiment.scenario.placement import PLATE_LENGTH_STRIDES, PLATE_OUTWARD_REACHES
 from hexsim.world.sensors import ImuSample
 
 TICK = 1.0 / 35.0
@@ -508,7 +508,7 @@ def _cond(**kw: float) -> dict[str, float]:
 
 
 def test_targets_need_every_metric_and_axis_below_the_pid() -> None:
-    from hexsim.experiment.summary import targets
+    from hexsim.experiment.report.summary import targets
 
     both = _cond(ratio_roll=4.0, ratio_pitch=3.5, t_rec_s=0.4, tilt_at_resume_deg=0.5,
                  executed_per_recovery=1.0, detect_travel_mm=15.0, sigma_roll_deg=0.3,

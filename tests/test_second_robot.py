@@ -30,8 +30,8 @@ from hexrun.cycle import check_cycle_stable
 from hexrun.model.kinematics import HexapodModel
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol, run_episode
-from hexsim.experiment.legs import hips_in_body, leg_positions, quick_legs
-from hexsim.experiment.protocol import make_setup
+from hexsim.experiment.run.protocol import make_setup
+from hexsim.experiment.scenario.legs import hips_in_body, leg_positions, quick_legs
 from hexsim.experiment.settings import world_from_config
 
 SPEC = HexapodSpec()

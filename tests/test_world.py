@@ -18,15 +18,15 @@ from hexrun.errors import ConfigError, ConfigProblemsError
 from hexrun.geometry import roll_pitch_from_quaternions
 from hexrun.model.robot import Robot
 from hexsim.experiment import Randomised, Trial, setup_for, world_from_config
-from hexsim.experiment.placement import (
+from hexsim.experiment.run.randomised import SLIP_PARAMETERS
+from hexsim.experiment.scenario.event import KINDS
+from hexsim.experiment.scenario.placement import (
     HOLE_DEPTH_LIFTS,
     PLATE_LENGTH_STRIDES,
     PUSH_SPEED,
     event_onset,
     place_event,
 )
-from hexsim.experiment.randomised import SLIP_PARAMETERS
-from hexsim.experiment.scenario import KINDS
 from hexsim.world import Hole, PlateConfig, SimConfig, Terrain, build_sim
 
 

@@ -1,10 +1,11 @@
 """Write an experiment's files into its output folder, and read them back.
 
 :func:`write_report` writes ``runs.csv`` (one row per slip run), ``plain.csv`` (one row per
-plain-floor walk), ``tables.md`` (:mod:`hexsim.experiment.tables`), ``summary.json``
-(:mod:`hexsim.experiment.summary`) and the figures (:mod:`hexsim.experiment.figures`: Figs. 8
-and 9, ``fig9_{leg}.png`` per slipping leg, ``fig_sigma.png``); :func:`write_traces` the
-traces; :func:`load_result` reads a folder back so tables and figures can be redrawn.
+plain-floor walk), ``tables.md`` (:mod:`hexsim.experiment.report.tables`),
+``summary.json`` (:mod:`hexsim.experiment.report.summary`) and the figures
+(:mod:`hexsim.experiment.report.figures`: Figs. 8 and 9, ``fig9_{leg}.png`` per slipping leg,
+``fig_sigma.png``); :func:`write_traces` the traces; :func:`load_result` reads a folder back
+so tables and figures can be redrawn.
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from hexsim.experiment import figures
-from hexsim.experiment.protocol import ExperimentResult, Outcome, Protocol
-from hexsim.experiment.scenario import Scenario, Timing
-from hexsim.experiment.summary import summary
-from hexsim.experiment.tables import tables_markdown
-from hexsim.experiment.trial import Trial
+from hexsim.experiment.report import figures
+from hexsim.experiment.report.summary import summary
+from hexsim.experiment.report.tables import tables_markdown
+from hexsim.experiment.run.protocol import ExperimentResult, Outcome, Protocol
+from hexsim.experiment.scenario.event import Scenario, Timing
+from hexsim.experiment.scenario.trial import Trial
 
 
 def json_safe(value: Any) -> Any:

@@ -10,11 +10,11 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 
-from hexsim.experiment.protocol import ExperimentResult
-from hexsim.experiment.randomised import RandomisedResult, distributions
-from hexsim.experiment.report import json_safe, write_csv
-from hexsim.experiment.summary import summary
-from hexsim.experiment.tables import CONDITION_TITLES
+from hexsim.experiment.report.files import json_safe, write_csv
+from hexsim.experiment.report.summary import summary
+from hexsim.experiment.report.tables import CONDITION_TITLES
+from hexsim.experiment.run.protocol import ExperimentResult
+from hexsim.experiment.run.randomised import RandomisedResult, distributions
 
 
 def _f(v: float | None, unit: str = "°", digits: int = 2) -> str:

@@ -75,7 +75,7 @@ protocol; 3-4 (with seeds 1003-1004) are where the stabiliser's parameters were 
 
 def trial_offset(trial: int, stride: float) -> tuple[float, float]:
     """The offset of trial number ``trial`` [m] for a robot whose landings are ``stride``
-    [m] apart (:class:`~hexsim.experiment.placement.RobotScale`)."""
+    [m] apart (:class:`~hexsim.experiment.scenario.placement.RobotScale`)."""
     dx, dy = TRIAL_OFFSETS[trial % len(TRIAL_OFFSETS)]
     return dx * stride, dy * stride
 

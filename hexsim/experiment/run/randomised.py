@@ -20,12 +20,12 @@ import numpy as np
 
 from hexrun.errors import ConfigError
 from hexsim.control.controller import CONDITIONS
-from hexsim.experiment.metrics import mean_finite, percentile_finite
-from hexsim.experiment.protocol import Outcome, run_trials
-from hexsim.experiment.runner import Setup
-from hexsim.experiment.scenario import KINDS
+from hexsim.experiment.analysis.metrics import mean_finite, percentile_finite
+from hexsim.experiment.run.protocol import Outcome, run_trials
+from hexsim.experiment.run.runner import Setup
+from hexsim.experiment.scenario.event import KINDS
+from hexsim.experiment.scenario.trial import Trial
 from hexsim.experiment.settings import World
-from hexsim.experiment.trial import Trial
 
 SLIP_PARAMETERS = {"friction": (0.02, 0.3), "noise": (1.0, 3.0), "offset_strides": 0.1,
                    "touchdown": (1, 2)}

@@ -1,5 +1,6 @@
 """The paper's measured numbers (Tables 1-5), keyed by leg position (see
-:mod:`hexsim.experiment.legs`): shown beside ours only for a robot whose legs map onto them."""
+:mod:`hexsim.experiment.scenario.legs`): shown beside ours only for a robot whose legs map onto
+them."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """What one run returns to the protocol: its CSV row (:func:`slip_row` for a run with an
-event, :func:`plain_row` for a plain-floor walk; metrics of :mod:`hexsim.experiment.metrics`)
-and the traces the figures need (:func:`traces_of`)."""
+event, :func:`plain_row` for a plain-floor walk; metrics of
+:mod:`hexsim.experiment.analysis.metrics`) and the traces the figures need (:func:`traces_of`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from hexsim.experiment.metrics import (
+from hexsim.experiment.analysis.metrics import (
     angle_stats,
     count_events,
     foot_travel,
@@ -17,7 +17,7 @@ from hexsim.experiment.metrics import (
     recovery_stats,
     tilt_at,
 )
-from hexsim.experiment.runner import Episode, Setup
+from hexsim.experiment.run.runner import Episode, Setup
 
 
 def slip_row(setup: Setup, ep: Episode) -> dict[str, Any]:

@@ -2,7 +2,7 @@
 chosen leg, trial and condition one slip run, then one plain-floor walk per stabiliser
 condition (false detections), spread over forked workers (one fresh process per run, so OMPL
 is seeded per run as hexrun expects). Each run returns its row and traces
-(:mod:`hexsim.experiment.rows`)."""
+(:mod:`hexsim.experiment.run.rows`)."""
 
 from __future__ import annotations
 
@@ -24,12 +24,12 @@ from hexrun.errors import ConfigError, HexstabError, SimulationError
 from hexrun.model.robot import Robot, build_robot
 from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.control.executor import ExecutorConfig
-from hexsim.experiment.legs import leg_positions
-from hexsim.experiment.rows import plain_row, slip_row, traces_of
-from hexsim.experiment.runner import Setup, run_episode
-from hexsim.experiment.scenario import Scenario, Timing
+from hexsim.experiment.run.rows import plain_row, slip_row, traces_of
+from hexsim.experiment.run.runner import Setup, run_episode
+from hexsim.experiment.scenario.event import Scenario, Timing
+from hexsim.experiment.scenario.legs import leg_positions
+from hexsim.experiment.scenario.trial import Trial, trial_offset, trial_seed
 from hexsim.experiment.settings import world_from_config
-from hexsim.experiment.trial import Trial, trial_offset, trial_seed
 
 FRAME_CONDITIONS = ("none", "both")
 """The conditions whose trial-0 run of the protocol's first leg records frames for rendering."""
@@ -69,7 +69,7 @@ class Protocol:
     def runs(self, stride: float) -> list[Trial]:
         """Every run: slip runs (leg-major) then the plain-floor walks; the first leg's
         trial 0 records frames under :data:`FRAME_CONDITIONS`. The trial offsets are scaled
-        by the robot's ``stride`` [m] (:func:`~hexsim.experiment.trial.trial_offset`)."""
+        by the robot's ``stride`` [m] (:func:`~hexsim.experiment.scenario.trial.trial_offset`)."""
         out = [Trial(leg, cond, trial=k, seed=trial_seed(k), offset=trial_offset(k, stride),
                      record_frames=(leg == self.legs[0] and k == 0
                                     and cond in FRAME_CONDITIONS))
@@ -99,7 +99,7 @@ class ExperimentResult:
         wall_s: total wall time [s]. leg_names: the robot's legs.
         frames: {trial label: (n, nqpos) qpos frames} for the rendered runs.
         leg_positions: {leg: the paper's leg position} when the robot's legs map onto the
-            paper's (:func:`~hexsim.experiment.legs.leg_positions`), else {}.
+            paper's (:func:`~hexsim.experiment.scenario.legs.leg_positions`), else {}.
     """
 
     protocol: Protocol

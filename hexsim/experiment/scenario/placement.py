@@ -1,6 +1,6 @@
 """Where a scenario's event lies for one trial, scaled to the robot from its own footholds.
 
-Events are placed on *measured* footholds: :func:`~hexsim.experiment.runner.measure_footholds`
+Events are placed on *measured* footholds: :func:`~hexsim.experiment.run.runner.measure_footholds`
 walks the robot once on the scenario's bare ground (no plate, no hole) and records where every
 foot lands (:func:`footholds_from_walk`), so the foot meets the event whatever speed the
 simulated robot really walks at. Sizes a scenario leaves unset come from :class:`RobotScale`:
@@ -18,8 +18,8 @@ import numpy as np
 
 from hexgait import TripodGait
 from hexrun.model.robot import Robot
-from hexsim.experiment.scenario import Scenario
-from hexsim.experiment.trial import Trial
+from hexsim.experiment.scenario.event import Scenario
+from hexsim.experiment.scenario.trial import Trial
 from hexsim.world.terrain import Hole, PlateConfig, Terrain
 
 PLATE_LENGTH_STRIDES = 1.55
@@ -172,7 +172,7 @@ def _partner(gait: TripodGait, leg: int, footholds: np.ndarray) -> int:
 def event_onset(kind: str, plate_contact: bool, tip_z: float, over_hole: bool,
                 surface: float, radius: float, t: float, push: Push | None) -> bool:
     """Whether the event has started at tick ``t`` [s], by the kind's onset rule
-    (:data:`~hexsim.experiment.scenario.ONSETS`).
+    (:data:`~hexsim.experiment.scenario.event.ONSETS`).
 
     Args:
         plate_contact: an event leg touches its plate or patch.

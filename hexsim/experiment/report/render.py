@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from hexrun.errors import SimulationError
-from hexsim.experiment.runner import Setup
+from hexsim.experiment.run.runner import Setup
 from hexsim.world.sim import FLOOR_GEOM
 from hexsim.world.terrain import Terrain, plate_geom_name
 

@@ -1,6 +1,6 @@
 """The experiment's figures (matplotlib, Agg backend): paper Figs. 8 and 9, and sigma bars.
 
-Each function takes an :class:`~hexsim.experiment.protocol.ExperimentResult` and a PNG path, and
+Each function takes an :class:`~hexsim.experiment.run.protocol.ExperimentResult` and a PNG path, and
 returns the path (None when the runs it needs are not in the result). The figure runs are
 trial 0 of the first leg of the protocol unless a leg is given.
 """
@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from hexsim.control.controller import CONDITIONS
-from hexsim.experiment.legs import leg_title
-from hexsim.experiment.paper import PAPER_SIGMA
-from hexsim.experiment.protocol import ExperimentResult, Outcome
-from hexsim.experiment.summary import per_leg
-from hexsim.experiment.tables import CONDITION_TITLES
+from hexsim.experiment.analysis.paper import PAPER_SIGMA
+from hexsim.experiment.report.summary import per_leg
+from hexsim.experiment.report.tables import CONDITION_TITLES
+from hexsim.experiment.run.protocol import ExperimentResult, Outcome
+from hexsim.experiment.scenario.legs import leg_title
 
 COLOURS = {"none": "black", "orientation": "tab:blue", "tips": "tab:orange",
            "both": "tab:green", "pid": "tab:purple", "both+pid": "tab:brown"}

@@ -48,7 +48,8 @@ from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
-from hexsim.experiment.placement import (
+from hexsim.experiment.scenario.event import Scenario, Timing
+from hexsim.experiment.scenario.placement import (
     Event,
     RobotScale,
     event_onset,
@@ -56,8 +57,7 @@ from hexsim.experiment.placement import (
     place_event,
     robot_scale,
 )
-from hexsim.experiment.scenario import Scenario, Timing
-from hexsim.experiment.trial import Trial
+from hexsim.experiment.scenario.trial import Trial
 from hexsim.world.config import SimConfig
 from hexsim.world.model import build_sim
 from hexsim.world.sensors import SensorConfig, SensorStreams
@@ -150,7 +150,7 @@ class Setup:
 
     def event_for(self, trial: Trial) -> Event:
         """The event of ``trial``: bare ground for a plain-floor walk, else placed on the
-        leg's measured foothold (:func:`~hexsim.experiment.placement.place_event`)."""
+        leg's measured foothold (:func:`~hexsim.experiment.scenario.placement.place_event`)."""
         if trial.leg is None:
             return Event(self.bare, (), None, math.nan)
         if self.footholds is None or self.scale is None:

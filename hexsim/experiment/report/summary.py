@@ -10,9 +10,9 @@ from dataclasses import asdict
 from typing import Any
 
 from hexsim.control.controller import STABILISER_CONDITIONS
-from hexsim.experiment.metrics import mean_finite, median_finite, percentile_finite
-from hexsim.experiment.paper import PAPER_TREC_MAX_BOTH
-from hexsim.experiment.protocol import ExperimentResult
+from hexsim.experiment.analysis.metrics import mean_finite, median_finite, percentile_finite
+from hexsim.experiment.analysis.paper import PAPER_TREC_MAX_BOTH
+from hexsim.experiment.run.protocol import ExperimentResult
 
 
 def per_leg(rows: Sequence[dict[str, Any]], condition: str, key: str) -> dict[str, float]:

@@ -11,8 +11,10 @@ from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.errors import SimulationError
 from hexrun.model.robot import build_robot
-from hexsim.experiment.library import write_library, write_randomised
-from hexsim.experiment.protocol import (
+from hexsim.experiment.report.files import write_report, write_traces
+from hexsim.experiment.report.library import write_library, write_randomised
+from hexsim.experiment.report.render import frame_strip
+from hexsim.experiment.run.protocol import (
     ExperimentResult,
     MapRuns,
     Outcome,
@@ -21,14 +23,12 @@ from hexsim.experiment.protocol import (
     run_protocol,
     setup_for,
 )
-from hexsim.experiment.randomised import (
+from hexsim.experiment.run.randomised import (
     Randomised,
     RandomisedResult,
     randomised_setups,
     run_randomised,
 )
-from hexsim.experiment.render import frame_strip
-from hexsim.experiment.report import write_report, write_traces
 from hexsim.experiment.settings import world_from_config
 
 
@@ -75,7 +75,7 @@ def run_library(config_path: str | Path, artefact_path: str | Path | None, out: 
                 ) -> Iterator[tuple[ExperimentResult, dict[str, Path], list[str]]]:
     """:func:`run_experiment` for each protocol (one per scenario), yielding as each ends:
     one scenario writes into ``out``, several into ``out/NAME`` with ``out/library.md``
-    summing them up (:func:`~hexsim.experiment.library.write_library`)."""
+    summing them up (:func:`~hexsim.experiment.report.library.write_library`)."""
     if len(protocols) == 1:
         yield run_experiment(config_path, artefact_path, out, protocols[0], progress=progress,
                              bag_format=bag_format, map_runs=map_runs)

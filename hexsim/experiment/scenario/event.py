@@ -5,7 +5,7 @@ paper's: one foot lands on a low-friction plate), ``ice`` (a low-friction patch 
 feet of the same tripod), ``hole`` (a missing foothold: the ground lower under one landing
 foot), ``push`` (a lateral impulse on the body while a tripod supports it) and ``slope``
 (the plate on an incline walked across). Sizes left unset are derived from the robot's own
-footholds, stride, stance and mass (:mod:`hexsim.experiment.placement`), so a scenario fits
+footholds, stride, stance and mass (:mod:`hexsim.experiment.scenario.placement`), so a scenario fits
 any hexapod. :class:`Timing` is the experiment's clock (standing, the metrics window, how
 long to wait for a recovery). Both are read from the robot's TOML (``[scenario.NAME]``,
 ``[experiment]``; :mod:`hexsim.experiment.settings`) and documented in docs/experiments.md.

@@ -10,11 +10,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from hexsim.control.controller import STABILISER_CONDITIONS
-from hexsim.experiment.legs import leg_title
-from hexsim.experiment.metrics import mean_finite
-from hexsim.experiment.paper import PAPER_SIGMA, PAPER_TREC
-from hexsim.experiment.protocol import ExperimentResult
-from hexsim.experiment.summary import per_leg, summary
+from hexsim.experiment.analysis.metrics import mean_finite
+from hexsim.experiment.analysis.paper import PAPER_SIGMA, PAPER_TREC
+from hexsim.experiment.report.summary import per_leg, summary
+from hexsim.experiment.run.protocol import ExperimentResult
+from hexsim.experiment.scenario.legs import leg_title
 
 CONDITION_TITLES = {"none": "no stabilisation", "orientation": "orientation constraints only",
                     "tips": "tip constraints only", "both": "tip and orientation constraints",
