@@ -17,9 +17,9 @@ import h5py
 import numpy as np
 import pytest
 
-import hexcache.writer as writer
+import hexcache.build.writer as writer
+from hexcache.build.writer import write_artefact
 from hexcache.forest import Forest
-from hexcache.writer import write_artefact
 from hexrun.artefact import schema
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load

@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
-from hexcache.writer import write_artefact
+from hexcache.build.writer import write_artefact
 from hexrun.artefact import schema
 from hexrun.artefact.reader import load
 from hexrun.artefact.resolution import edge_resolution

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from hexcache import inspect as inspection
+from hexcache.build import inspect as inspection
 from hexcache.build import seed_indices
+from hexcache.build.cycle_file import read_cycle, write_cycle
+from hexcache.build.writer import dataset_sha256
 from hexcache.cli import app
-from hexcache.cycle_file import read_cycle, write_cycle
-from hexcache.writer import dataset_sha256
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.cycle import Cycle

@@ -40,7 +40,7 @@ INTERRUPTED = "interrupted: nothing was written\n"
 SLOW_WRITE = textwrap.dedent("""
     import sys, time
     from pathlib import Path
-    import hexcache.writer as writer
+    import hexcache.build.writer as writer
     real, marker = writer._dataset, Path(sys.argv.pop(1))
     def slow(f, name, arr):
         marker.touch()
@@ -267,12 +267,13 @@ def test_an_unwritable_folder_fails_before_building(kind: str, tmp_path: Path) -
 SIGNAL_AFTER_WRITE = textwrap.dedent("""
     import os, signal, sys
     import hexcache.cli as cli
-    real, sig = cli.build_cache, getattr(signal, sys.argv.pop(1))
+    import hexcache.cli.build as command
+    real, sig = command.build_cache, getattr(signal, sys.argv.pop(1))
     def build_then_signal(*args, **kwargs):
         report = real(*args, **kwargs)
         os.kill(os.getpid(), sig)
         return report
-    cli.build_cache = build_then_signal
+    command.build_cache = build_then_signal
     cli.app()
 """)
 

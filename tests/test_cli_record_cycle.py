@@ -9,8 +9,8 @@ import pytest
 from typer.testing import CliRunner
 
 import hexcache
+from hexcache.build.cycle_file import read_cycle
 from hexcache.cli import app
-from hexcache.cycle_file import read_cycle
 from hexrun.config import HexstabConfig, load_config
 from hexrun.model.robot import Robot, build_robot
 

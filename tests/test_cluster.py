@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 
 from hexcache.build import build_cache
 from hexcache.cli import app
-from hexcache.cluster import ClusterError, ClusterExecutor
+from hexcache.execute.cluster import ClusterError, ClusterExecutor
 from hexrun.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,7 +172,7 @@ def test_experiment_runs_on_the_cluster_as_locally(scheduler: str, tmp_path: Pat
     how much of the planner's wall-time budget the machine's load leaves (issue 12, item 5:
     reproducible plans): two local runs differ too, so only their shape is compared."""
     pytest.importorskip("mujoco")
-    from hexcache.experiment_remote import runs_on_cluster
+    from hexcache.execute.experiment_tasks import runs_on_cluster
     from hexsim.experiment import Protocol
     from hexsim.experiment.run.protocol import make_setup, run_protocol
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexcache.cycle_file import FORMAT_LINE, read_cycle, write_cycle
+from hexcache.build.cycle_file import FORMAT_LINE, read_cycle, write_cycle
 from hexrun.cycle import Cycle
 from hexrun.errors import CycleError
 

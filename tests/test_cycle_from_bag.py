@@ -12,8 +12,8 @@ from bag_helpers import FORMATS, bag_path
 from typer.testing import CliRunner
 
 from hexcache.bags.cycle import extract_cycle
+from hexcache.build.cycle_file import read_cycle
 from hexcache.cli import app
-from hexcache.cycle_file import read_cycle
 from hexgait import TripodGait
 from hexrun.config import HexstabConfig, load_config
 from hexrun.errors import CycleError

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hexcache import inspect as inspection
 from hexcache.build import build_cache
+from hexcache.build import inspect as inspection
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig, RuntimeConfig, config_from_dict
 from hexrun.errors import ConfigError

@@ -22,8 +22,8 @@ from robots import NUMBERED_LEGS, HexapodSpec
 from typer.testing import CliRunner
 
 from hexcache.build import build_cache
+from hexcache.build.inspect import verify
 from hexcache.cli import app
-from hexcache.inspect import verify
 from hexgait import TripodGait
 from hexrun.config import load_config
 from hexrun.cycle import check_cycle_stable

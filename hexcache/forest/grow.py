@@ -1,12 +1,10 @@
-"""The forest: every tree grown (local processes or a Dask cluster) and put together.
-
-Trees are grown in groups (:func:`~hexcache.forest.tree.tree_groups`), each in a fresh
-process: forked here (``jobs`` at a time, :func:`hexcache.forked.run_forked`) or on the
-workers of a Dask cluster (:mod:`hexcache.cluster`). Either way the forest is the same, tree
+"""The forest: every tree grown (local processes or a Dask cluster) and put together. Trees
+are grown in groups (:func:`~hexcache.forest.tree.tree_groups`), each in a fresh process: forked
+here (``jobs`` at a time, :class:`~hexcache.execute.forked.ForkedExecutor`) or on the workers of
+a Dask cluster (:mod:`hexcache.execute.forest_tasks`). Either way the forest is the same, tree
 for tree. A worker that dies fails a local build with a :class:`BuildError` instead of leaving
 it waiting; on a cluster its task is retried elsewhere. On any exit of :func:`grow_forest` (an
-error, ``KeyboardInterrupt``) the running local workers are terminated and reaped.
-"""
+error, ``KeyboardInterrupt``) the running local workers are terminated and reaped."""
 
 from __future__ import annotations
 
@@ -19,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexcache.execute.forked import ForkedExecutor, WorkerFailedError
 from hexcache.forest.tree import (
     BuildError,
     ForestParams,
@@ -28,7 +27,6 @@ from hexcache.forest.tree import (
     grow_group,
     tree_groups,
 )
-from hexcache.forked import WorkerFailedError, run_forked
 from hexcache.validity import Validity, validity_for
 from hexrun.errors import HexstabError
 from hexrun.model.constraints import ConstraintMap
@@ -52,11 +50,13 @@ class Forest(NamedTuple):
 
 
 def _local(validity: Validity, tasks: list[GroupTask], jobs: int) -> Iterator[tuple[int, Tree]]:
-    def work(task: GroupTask) -> Iterator[tuple[int, Tree]]:
-        return grow_group(validity, task)
-
+    stream = ForkedExecutor(jobs).map_unordered(
+        grow_group, [(validity, task) for task in tasks],
+        names=[describe_group(task.group) for task in tasks])
     try:
-        yield from run_forked(tasks, jobs, work, lambda task: describe_group(task.group))
+        with contextlib.closing(stream):  # closing this generator stops the workers at once
+            for _, tree in stream:
+                yield tree
     except WorkerFailedError as exc:
         raise BuildError(f"{exc}; nothing was written") from None
 
@@ -102,7 +102,7 @@ def grow_forest(
     nodes = 0
     try:
         if scheduler is not None:
-            from hexcache.forest.remote import grow_on_cluster
+            from hexcache.execute.forest_tasks import grow_on_cluster
 
             finished = grow_on_cluster(scheduler, cmap, tasks)
         else:

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from hexcache import __version__
+from hexcache.build.writer import write_artefact
 from hexcache.forest import ForestParams, cycle_box, grow_forest
-from hexcache.writer import write_artefact
 from hexgait import TripodGait
 from hexrun.artefact import schema
 from hexrun.config import load_config
@@ -46,7 +46,7 @@ LEAF_SIZE = 8
 
 
 def small_artefact_inputs() -> dict[str, Any]:
-    """The keyword arguments of :func:`hexcache.writer.write_artefact` for the small cache
+    """The keyword arguments of :func:`hexcache.build.writer.write_artefact` for the small cache
     (all but ``path``). Takes about a second."""
     config = load_config(CONFIG)
     robot = build_robot(config)

@@ -1,21 +1,20 @@
-"""The cluster executor: independent tasks on a Dask cluster, results as they finish.
-
-A Dask scheduler (``dask scheduler``) and worker processes (``dask worker ADDRESS``) on any
-machines with hexstab installed run the tasks; :class:`ClusterExecutor` connects to the
-scheduler, sends the tasks (a function of an installed module and its plain arguments), and
-yields each result when it arrives. A task whose worker dies is rescheduled on another worker
-by Dask; a task that raises is retried ``retries`` times. Work that plans with OMPL must run
-in a fresh process on the worker (:func:`hexcache.forked.run_forked`), as locally. Any failure
-(no ``distributed``, no scheduler, no worker, a task that keeps failing) is a
-:class:`ClusterError` with one line of explanation. See docs/cluster.md.
-"""
+"""The Dask executor: independent tasks on a Dask cluster, results as they finish. A Dask scheduler
+(``dask scheduler``) and worker processes (``dask worker ADDRESS``) on any machines with hexstab
+installed run the tasks; :class:`ClusterExecutor` connects to the scheduler, sends the tasks (a
+function of an installed module and its plain arguments), and yields each task's results when it
+finishes (:class:`~hexcache.execute.base.Executor`). A task whose worker dies is rescheduled on
+another worker by Dask; a task that raises is retried ``retries`` times. Work that plans with
+OMPL must run in a fresh process on the worker
+(:class:`~hexcache.execute.forked.ForkedExecutor`), as locally. Any failure (no ``distributed``,
+no scheduler, no worker, a task that keeps failing) is a :class:`ClusterError` with one line of
+explanation. See docs/cluster.md."""
 
 from __future__ import annotations
 
 import contextlib
 import uuid
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from types import TracebackType
 from typing import Any
 
@@ -29,7 +28,8 @@ class ClusterError(HexstabError):
 
 
 class ClusterExecutor:
-    """A connection to a Dask scheduler for one job (use it as a context manager).
+    """The :class:`~hexcache.execute.base.Executor` of a Dask cluster: a connection to its
+    scheduler for one job (use it as a context manager).
 
     Args:
         address: the scheduler, e.g. ``tcp://10.0.0.5:8786`` (``dask scheduler`` prints it).
@@ -86,13 +86,14 @@ class ClusterExecutor:
         instead of the value itself (it is not sent again with every task)."""
         return self._client.scatter(value, broadcast=True, hash=False)
 
-    def map_unordered(self, fn: Callable[..., Any], args: Sequence[tuple[Any, ...]], *,
-                      names: Sequence[str]) -> Iterator[tuple[int, Any]]:
-        """``fn(*args[i])`` for every i on the cluster; yields ``(i, result)`` as they finish.
+    def map_unordered(self, fn: Callable[..., Iterable[Any]], args: Sequence[tuple[Any, ...]],
+                      *, names: Sequence[str]) -> Iterator[tuple[int, Any]]:
+        """``fn(*args[i])`` for every i on the cluster; yields ``(i, item)`` for every item of
+        the list task i returns, task by task as they finish.
 
         ``fn`` must be importable on the workers (a module-level function of an installed
-        package); ``names[i]`` names task i in errors. Leaving the iteration early cancels
-        the tasks still queued or running.
+        package) and return a list (it is pickled back whole); ``names[i]`` names task i in
+        errors. Leaving the iteration early cancels the tasks still queued or running.
         """
         from distributed import as_completed
 
@@ -105,7 +106,8 @@ class ClusterExecutor:
                 if future.status != "finished":
                     raise ClusterError(f"the task {names[i]} failed on the cluster: "
                                        f"{_reason(future.exception())}")
-                yield i, future.result()
+                for item in future.result():
+                    yield i, item
         finally:
             self._client.cancel(futures)
 

@@ -1,14 +1,12 @@
-"""Run tasks each in a fresh forked process, a few at a time, and stream their results back.
-
-OMPL's random generator can be seeded only once per process, before any planner exists, so
-every unit of work that plans (a group of trees, an experiment run) gets a process of its own.
-Each worker sends its results through its own pipe, whose write end only that worker holds:
-the pipe reports end-of-file when the worker dies before it is done, so a dead worker is
-noticed at once (a ``multiprocessing.Pool`` would wait for its task forever). Closing the
-stream (an error, ``KeyboardInterrupt``) terminates and reaps the running workers. Workers
-ignore SIGINT (a terminal's Ctrl-C reaches the whole process group; the parent decides), die
-on SIGTERM, and die with their parent (Linux).
-"""
+"""The local executor: tasks each in a fresh forked process, a few at a time, their results
+streamed back (OMPL's random generator can be seeded only once per process, before any planner
+exists, so every unit of work that plans gets a process of its own). Each worker sends its
+results through its own pipe, whose write end only that worker holds: the pipe reports end-of-
+file when the worker dies before it is done, so a dead worker is noticed at once (a
+``multiprocessing.Pool`` would wait for its task forever). Closing the stream (an error,
+``KeyboardInterrupt``) terminates and reaps the running workers. Workers ignore SIGINT (a
+terminal's Ctrl-C reaches the whole process group; the parent decides), die on SIGTERM, and die
+with their parent (Linux)."""
 
 from __future__ import annotations
 
@@ -19,7 +17,7 @@ import os
 import signal
 import sys
 import warnings
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
@@ -158,3 +156,29 @@ def run_forked(tasks: list[T], jobs: int, work: Callable[[T], Iterable[R]],
             with contextlib.suppress(ChildProcessError):
                 os.waitpid(pid, 0)
             conn.close()
+
+
+class ForkedExecutor:
+    """The :class:`~hexcache.execute.base.Executor` of local processes: every task in a
+    fresh forked process (:func:`run_forked`), at most ``jobs`` at a time.
+
+    ``fn`` and its arguments are inherited through the fork, not pickled (a closure or an
+    object built in the parent, e.g. compiled validity checks, is fine); each item a task
+    yields is pickled back through its pipe as soon as the task yields it.
+
+    Raises:
+        WorkerFailedError: a worker raised, or died before it was done.
+    """
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+
+    def map_unordered(self, fn: Callable[..., Iterable[R]], args: Sequence[tuple[Any, ...]],
+                      *, names: Sequence[str]) -> Iterator[tuple[int, R]]:
+        """``fn(*args[i])`` for every i; yields ``(i, item)`` for each item as it comes."""
+
+        def work(i: int) -> Iterator[tuple[int, R]]:
+            for item in fn(*args[i]):
+                yield i, item
+
+        return run_forked(list(range(len(args))), self.jobs, work, names.__getitem__)

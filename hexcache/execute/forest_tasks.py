@@ -1,18 +1,16 @@
-"""Growing the forest's tree groups on a Dask cluster (:mod:`hexcache.cluster`).
-
-Each task is one :class:`~hexcache.forest.tree.GroupTask` plus the constraint map (plain,
-picklable data); the worker builds its own validity checks (numba's kernel, compiled once
-per worker process, or numpy) and grows the group in a fresh forked process, as a local
-build does, and sends back plain arrays. A task whose worker dies is retried elsewhere.
-"""
+"""The forest's tree groups on a Dask cluster (:class:`~hexcache.execute.cluster.ClusterExecutor`):
+each task is one :class:`~hexcache.forest.tree.GroupTask` plus the constraint map (plain,
+picklable data); the worker builds its own validity checks (numba's kernel, compiled once per
+worker process, or numpy) and grows the group in a fresh forked process, as a local build does,
+and sends back plain arrays. A task whose worker dies is retried elsewhere."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
 from hexcache import __version__
+from hexcache.execute.forked import ForkedExecutor
 from hexcache.forest.tree import BuildError, GroupTask, Tree, describe_group, grow_group
-from hexcache.forked import run_forked
 from hexcache.validity import validity_for
 from hexrun.model.constraints import ConstraintMap
 
@@ -23,25 +21,22 @@ def grow_group_task(cmap: ConstraintMap, task: GroupTask, version: str) -> list[
         raise BuildError(f"this worker runs hexcache {__version__}, the build {version}: "
                          "install the same version on every machine")
     validity = validity_for(cmap)  # in this worker process: compiled (or loaded) once
-
-    def work(t: GroupTask) -> Iterator[tuple[int, Tree]]:
-        return grow_group(validity, t)
-
-    return list(run_forked([task], 1, work, lambda t: describe_group(t.group)))
+    return [item for _, item in ForkedExecutor(1).map_unordered(
+        grow_group, [(validity, task)], names=[describe_group(task.group)])]
 
 
 def grow_on_cluster(address: str, cmap: ConstraintMap,
                     tasks: list[GroupTask]) -> Iterator[tuple[int, Tree]]:
     """Every group of ``tasks`` on the cluster at ``address``: ``(index, tree)`` as groups
     finish. Raises :class:`BuildError` when the cluster cannot be used or a task fails."""
-    from hexcache.cluster import ClusterError, ClusterExecutor
+    from hexcache.execute.cluster import ClusterError, ClusterExecutor
 
     try:
         with ClusterExecutor(address) as cluster:
             cmap_ref = cluster.scatter(cmap)  # sent to each worker once, not per task
-            for _, trees in cluster.map_unordered(grow_group_task, [
+            for _, tree in cluster.map_unordered(grow_group_task, [
                     (cmap_ref, task, __version__) for task in tasks],
                     names=[describe_group(t.group) for t in tasks]):
-                yield from trees
+                yield tree
     except ClusterError as exc:
         raise BuildError(f"{exc}; nothing was written") from None

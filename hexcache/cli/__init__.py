@@ -1,0 +1,14 @@
+"""The ``hexcache`` command line: thin commands over library functions, one module each. Each
+command parses its arguments, loads the config, calls one library function and prints one
+result line; project errors become one line on stderr and exit code 1
+(:func:`~hexcache.cli.base.reported`). Add a command by writing a module whose function runs
+under ``with reported():`` and registering it below."""
+
+from hexcache.cli import build, experiment, inspect, record_cycle, replay
+from hexcache.cli.base import app as app
+
+app.command("record-cycle")(record_cycle.record_cycle)
+app.command("build")(build.build)
+app.command("inspect")(inspect.inspect)
+app.command("replay")(replay.replay)
+app.command("experiment")(experiment.experiment)

@@ -1,0 +1,5 @@
+"""``python -m hexcache.cli``: the ``hexcache`` command."""
+
+from hexcache.cli import app
+
+app()

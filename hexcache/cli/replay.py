@@ -1,0 +1,62 @@
+"""``hexcache replay``: a bag's joint and IMU streams through hexrun's stabiliser, as on the
+robot (:func:`hexcache.bags.replay.replay_bag`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from hexcache.bags.reader import DEFAULT_IMU_TOPIC, DEFAULT_JOINT_TOPIC, DEFAULT_PATH_DONE_TOPIC
+from hexcache.cli.base import ConfigArg, choice, reported
+from hexcache.progress import terminal_messages
+from hexrun.config import MODES, load_config
+from hexrun.ros.messages import IMU_FRAMES
+
+
+def replay(
+    config_path: ConfigArg,
+    artefact: Annotated[Path, typer.Option(metavar="FILE", help="Cache artefact (HDF5).",
+                                           show_default=False)],
+    bag: Annotated[Path, typer.Option(
+        metavar="BAG", help="ROS 1 .bag file, or rosbag2 folder (sqlite3 or MCAP).",
+        show_default=False)],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for events.jsonl, "
+                                      "summary.json and replay.png.", show_default=False)],
+    joint_topic: Annotated[str, typer.Option(help="sensor_msgs/JointState topic.")]
+    = DEFAULT_JOINT_TOPIC,
+    imu_topic: Annotated[str, typer.Option(help="sensor_msgs/Imu topic.")] = DEFAULT_IMU_TOPIC,
+    path_done_topic: Annotated[str, typer.Option(
+        help="std_msgs/Header topic of the executor's path-done reports, used when the bag "
+             "has it; otherwise a path counts as done after its planned duration.")]
+    = DEFAULT_PATH_DONE_TOPIC,
+    imu_frame: Annotated[str, typer.Option(
+        help="flu: REP-103 (x forward, y left, z up); frd: an NED/FRD AHRS.")] = "flu",
+    ignore_extra_joints: Annotated[bool, typer.Option(
+        "--ignore-extra-joints", help="Ignore joints the robot model does not have.")] = False,
+    mode: Annotated[str | None, typer.Option(
+        help="tips, orientation or both (default: the config's runtime.mode).")] = None,
+    seed: Annotated[int | None, typer.Option(
+        min=0, help="The stabiliser's seed (default: the config's runtime.seed).")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
+) -> None:
+    """Replay a bag's joint and IMU streams through hexrun's stabiliser, as on the robot."""
+    from dataclasses import replace as with_fields
+
+    from hexcache.bags.replay import ReplayOptions, format_summary, replay_bag
+    from hexrun.artefact.reader import load
+
+    with reported():
+        config = load_config(config_path)
+        runtime = config.runtime if mode is None else with_fields(
+            config.runtime, mode=choice("--mode", mode, MODES))
+        runtime = runtime if seed is None else with_fields(runtime, seed=seed)
+        imu_frame = choice("--imu-frame", imu_frame, IMU_FRAMES)
+        cache = load(artefact)
+        report = replay_bag(cache, runtime, bag, out, ReplayOptions(
+            joint_topic=joint_topic, imu_topic=imu_topic, path_done_topic=path_done_topic,
+            imu_frame=imu_frame, allow_extra=ignore_extra_joints),
+            progress=None if quiet else terminal_messages())
+        typer.echo(format_summary(report.summary))
+        typer.echo(f"  -> {', '.join(str(p) for p in report.files.values())}")
