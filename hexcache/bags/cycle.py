@@ -1,13 +1,10 @@
-"""The steady gait cycle in a logged joint stream (``hexcache record-cycle --from-bag``).
-
-Steps (details and limits in docs/bags.md): the stream is resampled onto a uniform grid;
-the period is the first lag whose autocorrelation is near the best, refined by least
-squares on the raw samples; the steady part is the longest stretch that both moves and
-repeats itself one period later; the phase origin is where tripod 0 touches down, found
-from the first harmonic of the tripods' tip-height difference in B; the cycles of the
-steady part are averaged at the output phases ``k / n`` (linear interpolation of the raw
-samples).
-"""
+"""The steady gait cycle in a logged joint stream (``hexcache record-cycle --from-bag``). Steps
+(details and limits in docs/bags.md): the stream is resampled onto a uniform grid; the period is
+the first lag whose autocorrelation is near the best, refined by least squares on the raw
+samples; the steady part is the longest stretch that both moves and repeats itself one period
+later; the phase origin is where tripod 0 touches down, found from the first harmonic of the
+tripods' tip-height difference in B; the cycles of the steady part are averaged at the output
+phases ``k / n`` (linear interpolation of the raw samples)."""
 
 from __future__ import annotations
 

@@ -1,10 +1,8 @@
 """Reading a robot's sensor streams from a bag: ROS 1 bags and rosbag2 (sqlite3 or MCAP).
-
 :func:`open_bag` checks the file and the topics (present, of the right message type) and
-:meth:`BagStreams.samples` yields the converted samples (hexrun's adapters) merged across
-topics in header-stamp order; ties keep the bag's order. Each topic's stamps must increase.
-Every problem is one :class:`~hexrun.errors.BagError` naming the file and the topic.
-"""
+:meth:`BagStreams.samples` yields the converted samples (hexrun's adapters) merged across topics
+in header-stamp order; ties keep the bag's order. Each topic's stamps must increase. Every
+problem is one :class:`~hexrun.errors.BagError` naming the file and the topic."""
 
 from __future__ import annotations
 

@@ -1,11 +1,9 @@
-"""``hexcache replay``: a bag's sensor streams through hexrun's Stabiliser, as on the robot.
-
-The joint and IMU messages go to one :class:`~hexrun.stabiliser.Stabiliser` in header-stamp
-order (:class:`~hexrun.ros.feed.StabiliserFeed`); a recovery path counts as executed when the
-bag's path-done topic says so, or else its planned duration after the decision. Written into
-the output folder, each file atomically: ``events.jsonl`` (the stabiliser's own event log),
-``summary.json`` and ``replay.png`` (roll and pitch with the detection and recovery bands).
-"""
+"""``hexcache replay``: a bag's sensor streams through hexrun's Stabiliser, as on the robot. The
+joint and IMU messages go to one :class:`~hexrun.stabiliser.Stabiliser` in header-stamp order
+(:class:`~hexrun.ros.feed.StabiliserFeed`); a recovery path counts as executed when the bag's
+path-done topic says so, or else its planned duration after the decision. Written into the
+output folder, each file atomically: ``events.jsonl`` (the stabiliser's own event log),
+``summary.json`` and ``replay.png`` (roll and pitch with the detection and recovery bands)."""
 
 from __future__ import annotations
 

@@ -1,11 +1,9 @@
-"""Write the stable-configuration cache artefact (HDF5, ``docs/artefact-format.md``).
-
-Every name comes from :mod:`hexrun.artefact.schema`, which the reader shares. The inputs are
-checked first with the reader's own consistency rules, so the writer never produces a file
-that :func:`hexrun.artefact.reader.load` refuses for its structure or values. The file is
-written to a temporary file in the destination folder, synced, and moved into place with
-``os.replace``: a reader sees the old file or the complete new one, never a partial one.
-"""
+"""Write the stable-configuration cache artefact (HDF5, ``docs/artefact-format.md``). Every name
+comes from :mod:`hexrun.artefact.schema`, which the reader shares. The inputs are checked first
+with the reader's own consistency rules, so the writer never produces a file that
+:func:`hexrun.artefact.reader.load` refuses for its structure or values. The file is written to
+a temporary file in the destination folder, synced, and moved into place with ``os.replace``: a
+reader sees the old file or the complete new one, never a partial one."""
 
 from __future__ import annotations
 

@@ -68,6 +68,7 @@ _EXTRAS = {"mujoco": "sim", "matplotlib": "plot", "rosbags": "ros"}
 
 
 def config_and_robot(config_path: Path) -> tuple[HexstabConfig, Robot]:
+    """The config at ``config_path`` and the robot it describes."""
     config = load_config(config_path)
     return config, build_robot(config)
 
@@ -86,8 +87,9 @@ def main(
     """Offline tools of hexstab: record gait cycles, build and inspect the stable cache."""
 
 
-
 def choice(option: str, value: str, choices: tuple[str, ...]) -> str:
+    """``value`` if it is one of ``choices``, else a :class:`~hexrun.errors.ConfigError`
+    naming ``option`` and the valid choices."""
     if value not in choices:
         raise ConfigError(option, value, f"one of {', '.join(choices)}")
     return value

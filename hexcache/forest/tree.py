@@ -1,19 +1,14 @@
-"""One RRT inside M_stable with OMPL, and a group of trees grown in one fresh process.
-
-A tree is a plain OMPL RRT (goal bias 0, a goal that can never be reached) grown from a seed
-configuration of the cycle inside M_stable, stopping at exactly ``nodes_per_tree`` vertices:
-a counting motion validator accepts edges, and RRT adds one vertex per accepted edge. Every
-edge is checked at states spaced at most ``check_step`` [rad] apart (see
-:mod:`hexrun.artefact.resolution`), end state first, in one call of a
-:class:`~hexcache.validity.Validity` (the compiled kernel, or hexrun's numpy code: the same
-decisions).
-
-Determinism: OMPL's random generator can be seeded only once per process, before any planner
-exists. Trees are therefore grown in groups of :func:`trees_per_process` consecutive trees
-(a number that depends on the tree size only), each group in a fresh process seeded from
-(master seed, group index): the forest does not depend on the number of jobs or on the
-executor (local processes, a Dask cluster).
-"""
+"""One RRT inside M_stable with OMPL, and a group of trees grown in one fresh process. A tree is a
+plain OMPL RRT (goal bias 0, a goal that can never be reached) grown from a seed configuration
+of the cycle inside M_stable, stopping at exactly ``nodes_per_tree`` vertices: a counting motion
+validator accepts edges, and RRT adds one vertex per accepted edge. Every edge is checked at
+states spaced at most ``check_step`` [rad] apart (see :mod:`hexrun.artefact.resolution`), end
+state first, in one call of a :class:`~hexcache.validity.Validity` (the compiled kernel, or
+hexrun's numpy code: the same decisions). Determinism: OMPL's random generator can be seeded
+only once per process, before any planner exists. Trees are therefore grown in groups of
+:func:`trees_per_process` consecutive trees (a number that depends on the tree size only), each
+group in a fresh process seeded from (master seed, group index): the forest does not depend on
+the number of jobs or on the executor (local processes, a Dask cluster)."""
 
 from __future__ import annotations
 

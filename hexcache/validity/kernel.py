@@ -1,16 +1,14 @@
-"""The compiled validity kernel (numba): hexrun's M_stable test for one state and a whole edge.
-
-It evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
+"""The compiled validity kernel (numba): hexrun's M_stable test for one state and a whole edge. It
+evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
 :meth:`hexrun.model.constraints.ConstraintMap.in_stable`: the tip and centre-of-mass forms of
 :class:`hexrun.model.kinematics.HexapodModel`, every tip triple's plane of
 :class:`hexrun.model.support.SupportPredictor`, the facet rule (which resting facets the
 constraints must hold on: :func:`facets_to_check`), the orientation from each facet's normal,
-the cuboids and Theta of the mode, and the stability margin of each facet when one is
-required (:meth:`hexrun.model.support.SupportPredictor._facet_margins`). The arithmetic follows
-the numpy code operation by operation; see docs/method.md (compiled validity kernel) for
-what is and is not bit-equal.
-Importing this module imports numba: use :mod:`hexcache.validity.checker` instead.
-"""
+the cuboids and Theta of the mode, and the stability margin of each facet when one is required
+(:meth:`hexrun.model.support.SupportPredictor._facet_margins`). The arithmetic follows the numpy
+code operation by operation; see docs/method.md (compiled validity kernel) for what is and is
+not bit-equal. Importing this module imports numba: use :mod:`hexcache.validity.checker`
+instead."""
 
 from __future__ import annotations
 

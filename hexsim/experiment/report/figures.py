@@ -1,9 +1,7 @@
-"""The experiment's figures (matplotlib, Agg backend): paper Figs. 8 and 9, and sigma bars.
-
-Each function takes an :class:`~hexsim.experiment.run.protocol.ExperimentResult` and a PNG path, and
-returns the path (None when the runs it needs are not in the result). The figure runs are
-trial 0 of the first leg of the protocol unless a leg is given.
-"""
+"""The experiment's figures (matplotlib, Agg backend): paper Figs. 8 and 9, and sigma bars. Each
+function takes an :class:`~hexsim.experiment.run.protocol.ExperimentResult` and a PNG path, and
+returns the path (None when the runs it needs are not in the result). The figure runs are trial
+0 of the first leg of the protocol unless a leg is given."""
 
 from __future__ import annotations
 

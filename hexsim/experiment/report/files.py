@@ -1,12 +1,10 @@
-"""Write an experiment's files into its output folder, and read them back.
-
-:func:`write_report` writes ``runs.csv`` (one row per slip run), ``plain.csv`` (one row per
-plain-floor walk), ``tables.md`` (:mod:`hexsim.experiment.report.tables`),
-``summary.json`` (:mod:`hexsim.experiment.report.summary`) and the figures
+"""Write an experiment's files into its output folder, and read them back. :func:`write_report`
+writes ``runs.csv`` (one row per slip run), ``plain.csv`` (one row per plain-floor walk),
+``tables.md`` (:mod:`hexsim.experiment.report.tables`), ``summary.json``
+(:mod:`hexsim.experiment.report.summary`) and the figures
 (:mod:`hexsim.experiment.report.figures`: Figs. 8 and 9, ``fig9_{leg}.png`` per slipping leg,
-``fig_sigma.png``); :func:`write_traces` the traces; :func:`load_result` reads a folder back
-so tables and figures can be redrawn.
-"""
+``fig_sigma.png``); :func:`write_traces` the traces; :func:`load_result` reads a folder back so
+tables and figures can be redrawn."""
 
 from __future__ import annotations
 

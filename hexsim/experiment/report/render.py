@@ -1,12 +1,9 @@
 """A way to look at a run: a frame strip rendered offscreen from recorded simulator states.
-
 Rendering needs an OpenGL context without a display: set ``MUJOCO_GL=egl`` (or ``osmesa``)
-*before* MuJoCo is first imported (the ``hexcache experiment`` command does this when no
-display is set). :func:`frame_strip` rebuilds the run's model (same config, same terrain),
-replays recorded states (``Trial.record_frames``) and writes a grid of frames as one PNG.
-If no OpenGL context can be made it raises :class:`~hexrun.errors.SimulationError` saying
-why.
-"""
+*before* MuJoCo is first imported (the ``hexcache experiment`` command does this when no display
+is set). :func:`frame_strip` rebuilds the run's model (same config, same terrain), replays
+recorded states (``Trial.record_frames``) and writes a grid of frames as one PNG. If no OpenGL
+context can be made it raises :class:`~hexrun.errors.SimulationError` saying why."""
 
 from __future__ import annotations
 

@@ -1,12 +1,10 @@
-"""The randomised protocol: N slips drawn at random, each run under every condition.
-
-Slip ``i`` of seed ``S`` draws, from its own generator (``numpy.random.default_rng((S, i))``,
-so slip i is the same whatever N), a scenario of the library, a leg, which landing meets the
-event, the plate's (or patch's) friction, a placement offset and a scale of the sensor noise;
-the stabiliser and the sensors get seed ``S * 100_000 + i``. Every condition runs the same
-slip. The result is one row per (slip, condition) and the distributions per condition
-(:func:`distributions`): sigma, peak tilt, topple rate and t_rec percentiles.
-"""
+"""The randomised protocol: N slips drawn at random, each run under every condition. Slip ``i`` of
+seed ``S`` draws, from its own generator (``numpy.random.default_rng((S, i))``, so slip i is the
+same whatever N), a scenario of the library, a leg, which landing meets the event, the plate's
+(or patch's) friction, a placement offset and a scale of the sensor noise; the stabiliser and
+the sensors get seed ``S * 100_000 + i``. Every condition runs the same slip. The result is one
+row per (slip, condition) and the distributions per condition (:func:`distributions`): sigma,
+peak tilt, topple rate and t_rec percentiles."""
 
 from __future__ import annotations
 

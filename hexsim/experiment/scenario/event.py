@@ -1,15 +1,13 @@
-"""The scenario library: which event the robot meets, and the experiment's timing.
-
-A :class:`Scenario` is one kind of event, the same for every condition: ``plate`` (the
-paper's: one foot lands on a low-friction plate), ``ice`` (a low-friction patch under two
-feet of the same tripod), ``hole`` (a missing foothold: the ground lower under one landing
-foot), ``push`` (a lateral impulse on the body while a tripod supports it) and ``slope``
-(the plate on an incline walked across). Sizes left unset are derived from the robot's own
-footholds, stride, stance and mass (:mod:`hexsim.experiment.scenario.placement`), so a scenario fits
-any hexapod. :class:`Timing` is the experiment's clock (standing, the metrics window, how
-long to wait for a recovery). Both are read from the robot's TOML (``[scenario.NAME]``,
-``[experiment]``; :mod:`hexsim.experiment.settings`) and documented in docs/experiments.md.
-"""
+"""The scenario library: which event the robot meets, and the experiment's timing. A
+:class:`Scenario` is one kind of event, the same for every condition: ``plate`` (the paper's:
+one foot lands on a low-friction plate), ``ice`` (a low-friction patch under two feet of the
+same tripod), ``hole`` (a missing foothold: the ground lower under one landing foot), ``push``
+(a lateral impulse on the body while a tripod supports it) and ``slope`` (the plate on an
+incline walked across). Sizes left unset are derived from the robot's own footholds, stride,
+stance and mass (:mod:`hexsim.experiment.scenario.placement`), so a scenario fits any hexapod.
+:class:`Timing` is the experiment's clock (standing, the metrics window, how long to wait for a
+recovery). Both are read from the robot's TOML (``[scenario.NAME]``, ``[experiment]``;
+:mod:`hexsim.experiment.settings`) and documented in docs/experiments.md."""
 
 from __future__ import annotations
 

@@ -1,14 +1,12 @@
-"""Where a scenario's event lies for one trial, scaled to the robot from its own footholds.
-
-Events are placed on *measured* footholds: :func:`~hexsim.experiment.run.runner.measure_footholds`
+"""Where a scenario's event lies for one trial, scaled to the robot from its own footholds. Events
+are placed on *measured* footholds: :func:`~hexsim.experiment.run.runner.measure_footholds`
 walks the robot once on the scenario's bare ground (no plate, no hole) and records where every
 foot lands (:func:`footholds_from_walk`), so the foot meets the event whatever speed the
 simulated robot really walks at. Sizes a scenario leaves unset come from :class:`RobotScale`:
 the measured stride (one landing to the next of a leg), the reach (hip to nominal tip), the
-swing lift and the mass. The rules (docs/experiments.md, "The scenario library") keep the
-leg's previous landing off a plate or hole, leave the foot room to slide outward, and make
-a hole about as deep as the swing is high.
-"""
+swing lift and the mass. The rules (docs/experiments.md, "The scenario library") keep the leg's
+previous landing off a plate or hole, leave the foot room to slide outward, and make a hole
+about as deep as the swing is high."""
 
 from __future__ import annotations
 

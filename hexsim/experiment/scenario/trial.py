@@ -1,11 +1,9 @@
-"""One run of a protocol: a leg, a condition, a seed, and where the event lies.
-
-A :class:`Trial` is what differs between runs of one scenario: the leg that meets the event
-(None: a plain-floor walk), the condition, the seed of the sensor noise and the stabiliser,
-a small offset of the event from the measured foothold, and for the randomised protocol the
-landing, the friction and the sensor noise. The fixed protocol's trials 0, 1, 2 use
-:func:`trial_offset` and :func:`trial_seed`.
-"""
+"""One run of a protocol: a leg, a condition, a seed, and where the event lies. A :class:`Trial` is
+what differs between runs of one scenario: the leg that meets the event (None: a plain-floor
+walk), the condition, the seed of the sensor noise and the stabiliser, a small offset of the
+event from the measured foothold, and for the randomised protocol the landing, the friction and
+the sensor noise. The fixed protocol's trials 0, 1, 2 use :func:`trial_offset` and
+:func:`trial_seed`."""
 
 from __future__ import annotations
 
