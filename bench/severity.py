@@ -34,9 +34,9 @@ from _common import CONFIG, OUT, RESULTS, ConfigArg, OutOption, bench_app, machi
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol, Setup, Trial, run_episode, world_from_config
-from hexsim.experiment.metrics import angle_stats
-from hexsim.experiment.placement import PLATE_LENGTH_STRIDES, PLATE_WIDTH_REACHES
-from hexsim.experiment.protocol import run_protocol
+from hexsim.experiment.analysis.metrics import angle_stats
+from hexsim.experiment.run.protocol import run_protocol
+from hexsim.experiment.scenario.placement import PLATE_LENGTH_STRIDES, PLATE_WIDTH_REACHES
 
 PAPER_SIGMA = (3.27, 3.94)  # the paper's text, none: mean over legs [deg]
 DEG = math.radians(1.0)

@@ -21,16 +21,16 @@ pytest.importorskip("mujoco")
 from typer.testing import CliRunner
 
 from hexcache.build import build_cache
+from hexcache.build.inspect import verify
 from hexcache.cli import app
-from hexcache.inspect import verify
 from hexgait import TripodGait
 from hexrun.config import load_config
 from hexrun.cycle import check_cycle_stable
 from hexrun.model.kinematics import HexapodModel
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol, run_episode
-from hexsim.experiment.legs import hips_in_body, leg_positions, quick_legs
-from hexsim.experiment.protocol import make_setup
+from hexsim.experiment.run.protocol import make_setup
+from hexsim.experiment.scenario.legs import hips_in_body, leg_positions, quick_legs
 from hexsim.experiment.settings import world_from_config
 from hexsim.synthetic.robots import NUMBERED_LEGS, HexapodSpec
 

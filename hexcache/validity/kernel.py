@@ -1,6 +1,5 @@
-"""The compiled validity kernel (numba): hexrun's M_stable test for one state and a whole edge.
-
-It evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
+"""The compiled validity kernel (numba): hexrun's M_stable test for one state and a whole edge. It
+evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
 :meth:`hexrun.model.constraints.ConstraintMap.in_stable`: the tip and centre-of-mass forms of
 :class:`hexrun.model.kinematics.HexapodModel`, every tip triple's plane of
 :class:`hexrun.model.support.SupportPredictor`, the facet rule (which resting facets the

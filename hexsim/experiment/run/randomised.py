@@ -1,12 +1,10 @@
-"""The randomised protocol: N slips drawn at random, each run under every condition.
-
-Slip ``i`` of seed ``S`` draws, from its own generator (``numpy.random.default_rng((S, i))``,
-so slip i is the same whatever N), a scenario of the library, a leg, which landing meets the
-event, the plate's (or patch's) friction, a placement offset and a scale of the sensor noise;
-the stabiliser and the sensors get seed ``S * 100_000 + i``. Every condition runs the same
-slip. The result is one row per (slip, condition) and the distributions per condition
-(:func:`distributions`): sigma, peak tilt, topple rate and t_rec percentiles.
-"""
+"""The randomised protocol: N slips drawn at random, each run under every condition. Slip ``i`` of
+seed ``S`` draws, from its own generator (``numpy.random.default_rng((S, i))``, so slip i is the
+same whatever N), a scenario of the library, a leg, which landing meets the event, the plate's
+(or patch's) friction, a placement offset and a scale of the sensor noise; the stabiliser and
+the sensors get seed ``S * 100_000 + i``. Every condition runs the same slip. The result is one
+row per (slip, condition) and the distributions per condition (:func:`distributions`): sigma,
+peak tilt, topple rate and t_rec percentiles."""
 
 from __future__ import annotations
 
@@ -20,12 +18,12 @@ import numpy as np
 
 from hexrun.errors import ConfigError
 from hexsim.control.controller import CONDITIONS
-from hexsim.experiment.metrics import mean_finite, percentile_finite
-from hexsim.experiment.protocol import Outcome, run_trials
-from hexsim.experiment.runner import Setup
-from hexsim.experiment.scenario import KINDS
+from hexsim.experiment.analysis.metrics import mean_finite, percentile_finite
+from hexsim.experiment.run.protocol import Outcome, run_trials
+from hexsim.experiment.run.runner import Setup
+from hexsim.experiment.scenario.event import KINDS
+from hexsim.experiment.scenario.trial import Trial
 from hexsim.experiment.settings import World
-from hexsim.experiment.trial import Trial
 
 SLIP_PARAMETERS = {"friction": (0.02, 0.3), "noise": (1.0, 3.0), "offset_strides": 0.1,
                    "touchdown": (1, 2)}
