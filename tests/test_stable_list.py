@@ -94,6 +94,29 @@ def test_list_stays_bounded_over_a_long_run(cloud: tuple[KDIndex, np.ndarray]) -
     assert id(sl._sets) == buffer_id and sl._sets.shape == (7, 5, 4)  # no growth
 
 
+def test_only_the_sets_held_can_be_read(cloud: tuple[KDIndex, np.ndarray]) -> None:
+    """A fresh list holds nothing; after three sets, ages 0 to 2 are readable (newest first)
+    and every other age is refused, also once the ring buffer has wrapped."""
+    index, points = cloud
+    sl = StableList(index, points, radius=0.3, k=2, max_sets=4, rng=np.random.default_rng(1))
+    assert len(sl) == 0 and list(sl.candidates()) == []
+    with pytest.raises(IndexError):
+        sl.newest(0)
+    for i in range(3):
+        sl.populate(points[i])
+    assert len(sl) == 3
+    assert [np.array_equal(sl.newest(a)[-1], points[2 - a]) for a in range(3)] == [True] * 3
+    for age in (-1, 3, 4, 5):
+        with pytest.raises(IndexError, match="out of range"):
+            sl.newest(age)
+    for i in range(3, 9):  # wrapped: the newest four are held
+        sl.populate(points[i])
+    assert len(sl) == 4 and np.array_equal(sl.newest(3)[-1], points[5])
+    for age in (-1, 4):
+        with pytest.raises(IndexError):
+            sl.newest(age)
+
+
 def test_quaternion_roll_pitch_convention() -> None:
     # R = Ry(p) Rx(r) as a quaternion qy * qx
     r, p = 0.1, -0.07
