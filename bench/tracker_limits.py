@@ -31,7 +31,8 @@ from _common import machine, write_json
 
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
-from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
+from hexrun.cycle import cycle_sample_dt
+from hexrun.detect.tracker import CycleTracker
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
 from hexsim.experiment.trial import trial_offset, trial_seed

@@ -25,7 +25,8 @@ from hexrun.config import RuntimeConfig
 from hexrun.decision import Decision as Decision
 from hexrun.decision import Kind as Kind
 from hexrun.detect.ground import GroundPlane
-from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
+from hexrun.cycle import cycle_sample_dt
+from hexrun.detect.tracker import CycleTracker
 from hexrun.events import EventLog
 from hexrun.geometry import quaternion_from_roll_pitch
 from hexrun.model.constraints import ConstraintMap

@@ -12,7 +12,7 @@ import pytest
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
-from hexrun.detect.tracker import cycle_sample_dt
+from hexrun.cycle import cycle_sample_dt
 from hexrun.events import EventLog
 from hexrun.recovery.query import PlanResult
 from hexrun.stabiliser import Kind, Stabiliser
@@ -264,7 +264,7 @@ def test_a_fast_slide_inside_m_constr_is_detected_by_tracking(
     walk(stab, cache, 1.0)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
-    leg = int(np.flatnonzero(stab._tracker._supporting[stab._tracker._last])[0])
+    leg = int(np.flatnonzero(stab._tracker.schedule.supporting[stab._tracker.phase.index])[0])
     side = 1.0 if cache.model.tips_in_body(on(cache))[leg, 1] > 0 else -1.0
     q = slipped(cache, leg, dx=0.0, dy=0.025 * side)  # 25 mm outward in one sample
 

@@ -10,7 +10,8 @@ import pytest
 
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
-from hexrun.detect.tracker import CycleTracker, cycle_sample_dt
+from hexrun.cycle import cycle_sample_dt
+from hexrun.detect.tracker import CycleTracker
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexrun.recovery.preference import central_order, centrality, target_tips
@@ -52,7 +53,7 @@ def moved(cache: StableCache, i: int, shift: np.ndarray, legs: list[int] | None 
 
 def supporting_leg(tr: CycleTracker, i: int) -> int:
     """A leg the tracker counts as supporting at sample i, with two others."""
-    sup = np.flatnonzero(tr._supporting[i])
+    sup = np.flatnonzero(tr.schedule.supporting[i])
     assert len(sup) >= 3
     return int(sup[0])
 
@@ -174,7 +175,7 @@ def test_rate_is_the_least_squares_slope_of_the_distance_changes(cache: StableCa
         v = tr.update(float(t), q)
         tips = cache.model.tips_in_body(q)
         dists.append(np.linalg.norm(tips - tips[leg], axis=1))
-    sup = tr._supporting[v.phase_index]
+    sup = tr.schedule.supporting[v.phase_index]
     D = np.array(dists)[:, sup]  # (4, supporting legs): reference slope by numpy
     slope = np.abs(np.polyfit(times, D, 1)[0]).max()
     assert v.speed[leg] == pytest.approx(slope, rel=1e-6)
@@ -188,19 +189,20 @@ def test_a_foot_landing_early_on_the_support_plane_is_down(cache: StableCache) -
     walk(tr, cache, 2.0)
     n = len(cache.cycle_q)
     leg = next(i for i in range(cache.model.n_legs)
-               if tr._landing[at(cache, 2.0 + DT), i] or tr._landing[at(cache, 2.3), i])
-    landing = np.flatnonzero(tr._landing[:, leg])
+               if tr.schedule.landing[at(cache, 2.0 + DT), i]
+               or tr.schedule.landing[at(cache, 2.3), i])
+    landing = np.flatnonzero(tr.schedule.landing[:, leg])
     i = int(landing[-1])  # the last sample of its swing, just before the cycle's touchdown
     tips = cache.model.tips_in_body(cache.cycle_q[i])
-    sup = tr._supporting[i]
+    sup = tr.schedule.supporting[i]
     tips[leg, 2] = tips[sup, 2].mean()  # down already
     q = cache.model.solve_ik(tips, cache.cycle_q[i])
-    down = tr._landed(cache.model.tips_single(q), sup, tr._landing[i])
+    down = tr.schedule.landed(cache.model.tips_single(q), sup, tr.schedule.landing[i])
     assert down[leg] and not down[sup].any()
     lifted = tips.copy()
     lifted[leg, 2] += 3 * tr.land_tol
     q_up = cache.model.solve_ik(lifted, cache.cycle_q[i])
-    assert not tr._landed(cache.model.tips_single(q_up), sup, tr._landing[i])[leg]
+    assert not tr.schedule.landed(cache.model.tips_single(q_up), sup, tr.schedule.landing[i])[leg]
     assert n and tr.land_tol > 0
 
 
@@ -209,18 +211,18 @@ def test_the_feet_handing_over_their_load_are_not_judged(cache: StableCache) -> 
     may slide a little on a slope); the landing ones are, and a slide of one is flagged."""
     tr = tracker(cache)
     contact = tr.in_contact
-    fewest = int(tr._supporting.sum(axis=1).min())
-    assert (tr._supporting.sum(axis=1) == fewest).all()  # never more than the fewest
+    fewest = int(tr.schedule.supporting.sum(axis=1).min())
+    assert (tr.schedule.supporting.sum(axis=1) == fewest).all()  # never more than the fewest
     double = np.flatnonzero(contact.sum(axis=1) > fewest)
     assert len(double)  # the tripod gait has double support
     i = int(double[len(double) // 2])
-    judged = tr._supporting[i]
+    judged = tr.schedule.supporting[i]
     leaving = contact[i] & ~judged
     assert leaving.any() and judged.any()
     # the unjudged feet are the ones that lift off first
-    assert tr._until_lift[i, leaving].max() <= tr._until_lift[i, judged].min()
+    assert tr.schedule.until_lift[i, leaving].max() <= tr.schedule.until_lift[i, judged].min()
     # an early landing adds a foot: the soonest to lift gives way for it
-    down = tr._without_surplus(i, judged | leaving)
+    down = tr.schedule.without_surplus(i, judged | leaving)
     assert (down == judged).all()
 
 
