@@ -6,6 +6,8 @@ from hexrun.config import HexstabConfig as HexstabConfig
 from hexrun.config import RuntimeConfig as RuntimeConfig
 from hexrun.config import load_config as load_config
 from hexrun.config import load_runtime_config as load_runtime_config
+from hexrun.decision import AttemptReport as AttemptReport
+from hexrun.decision import Mode as Mode
 from hexrun.errors import HexstabError as HexstabError
 from hexrun.events import EventLog as EventLog
 from hexrun.model.constraints import ConstraintMap as ConstraintMap
@@ -21,6 +23,7 @@ from hexrun.stabiliser import Stabiliser as Stabiliser
 __version__ = "0.1.0"
 
 __all__ = [
+    "AttemptReport",
     "ConstraintMap",
     "Constraints",
     "Decision",
@@ -29,6 +32,7 @@ __all__ = [
     "HexstabConfig",
     "HexstabError",
     "Kind",
+    "Mode",
     "Robot",
     "RuntimeConfig",
     "Stabiliser",

@@ -3,7 +3,8 @@
 The kinds (docs/runtime.md, "Decisions"): ``continue`` walking; ``recover`` by executing a
 path; ``hold`` the pose (no plan yet, or sensors awaited); ``resume`` the gait at a phase;
 ``fault`` (bad or stale sensors, an internal error, or, with ``terminal``, a recovery the
-stabiliser has given up on).
+stabiliser has given up on). A decision that followed a planning attempt carries what the
+attempt did (:class:`AttemptReport`); the stabiliser's states are :class:`Mode`.
 """
 
 from __future__ import annotations
@@ -11,8 +12,24 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+
+
+class Mode(enum.Enum):
+    """The stabiliser's state (docs/runtime.md, "States")."""
+
+    WALKING = "walking"
+    """The gait walks: every sample is checked by the detectors; Algorithm 1 runs."""
+    RECOVERING = "recovering"
+    """A slip was detected: one planning attempt per call until a path is found."""
+    EXECUTING = "executing"
+    """A path was handed out: its ``recover`` decision repeats until the path is done."""
+    SETTLING = "settling"
+    """The path is done: fresh samples are awaited, then the state is checked again."""
+    GAVE_UP = "gave_up"
+    """A bound of the recovery was reached: the terminal ``fault`` repeats until reset."""
 
 
 class Kind(enum.StrEnum):
@@ -23,6 +40,26 @@ class Kind(enum.StrEnum):
     HOLD = "hold"
     RESUME = "resume"
     FAULT = "fault"
+
+
+class AttemptReport(NamedTuple):
+    """The work one planning attempt did (also in its ``attempt`` event).
+
+    Attributes:
+        status: the planner's status (:data:`hexrun.recovery.STATUSES`), or "error".
+        states_checked: states the validity rule checked (0 if the planner did not run).
+        iterations: RRT-Connect iterations (0 if the planner did not run).
+        plan_time_s: the planner's time [s] (wall time: the whole attempt's on "error").
+        capped: the time cap fired.
+        planning_calls: planning attempts since the detection, this one included.
+    """
+
+    status: str
+    states_checked: int
+    iterations: int
+    plan_time_s: float
+    capped: bool
+    planning_calls: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,6 +84,8 @@ class Decision:
             the paper's stabilisation attempts (Table 5).
         terminal: a ``fault`` the stabiliser stays in until :meth:`Stabiliser.reset`: a
             recovery it has given up on (``reason`` says why).
+        attempt: the planning attempt this call made (``recover`` and ``hold``), else None
+            (also on the repeats of a ``recover`` decision while its path is executed).
     """
 
     kind: Kind
@@ -61,3 +100,4 @@ class Decision:
     executed_paths: int = 0
     terminal: bool = False
     command: np.ndarray | None = None
+    attempt: AttemptReport | None = None

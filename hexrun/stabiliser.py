@@ -2,50 +2,97 @@
 
 Each call (:meth:`Stabiliser.on_joints`, :meth:`Stabiliser.on_imu`,
 :meth:`Stabiliser.on_path_done`) returns a :class:`~hexrun.decision.Decision` and never
-raises. Detection (paper, section 2.2) tests the latest joints with the IMU's tilt about the
-learnt ground plane (:mod:`hexrun.detect.ground`) against M_constr; Algorithm 1 adds a set to the
-list A for every new joint sample while the robot is stable; Algorithm 2 walks the
-candidates (:mod:`hexrun.recovery.walk`), plans to one per call, hands out the path and
-re-checks after it has been executed, until the state is inside M_constr again, or gives up
-within bounded attempts and time (a terminal ``fault``). docs/runtime.md has the details.
+raises. A state machine (:class:`~hexrun.decision.Mode`, one handler per state): while
+walking, the detectors (:mod:`hexrun.detect`: M_constr, paper section 2.2, with the IMU's tilt
+about the learnt ground plane, and the supporting-feet tracker) judge each sample and
+Algorithm 1 adds a set to the list A for every new joint sample while none sees a slip; on a
+detection Algorithm 2 walks the candidates, one planning attempt per call
+(:mod:`hexrun.recovery.attempt`), hands out the path and re-checks after it has been executed,
+until the state is inside M_constr again, or gives up within bounded attempts and time (a
+terminal ``fault``). docs/runtime.md has the details.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import enum
+import functools
 import math
-import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Concatenate, ParamSpec
 
 import numpy as np
 
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.compat import runtime_cloud
 from hexrun.config import RuntimeConfig
+from hexrun.cycle import cycle_sample_dt
+from hexrun.decision import AttemptReport as AttemptReport
 from hexrun.decision import Decision as Decision
 from hexrun.decision import Kind as Kind
+from hexrun.decision import Mode as Mode
+from hexrun.detect.constraints import ConstraintsDetector
+from hexrun.detect.detector import Detection, Detector, Sample, combine
 from hexrun.detect.ground import GroundPlane
-from hexrun.cycle import cycle_sample_dt
 from hexrun.detect.tracker import CycleTracker
+from hexrun.detect.tracking import TrackingDetector
 from hexrun.events import EventLog
 from hexrun.geometry import quaternion_from_roll_pitch
 from hexrun.model.constraints import ConstraintMap
 from hexrun.model.support import SupportPredictor
-from hexrun.recovery.deflection import compensated
+from hexrun.recovery.attempt import RecoveryAttempts
 from hexrun.recovery.effort import RecoveryEffort
-from hexrun.recovery.ompl_planner import RecoveryPlanner
-from hexrun.recovery.problem import build_recovery_problem
-from hexrun.recovery.trajectory import densify, time_parameterise
 from hexrun.recovery.walk import CandidateWalk
 from hexrun.sensing import check_joints, check_quaternion, check_time
 from hexrun.stable_list.pools import PhasePools
 from hexrun.stable_list.populate import StableList
 
-_Mode = enum.Enum("_Mode", "WALKING RECOVERING EXECUTING SETTLING GAVE_UP")
-
-
 _JOINT_SLACK = 0.05  # [rad] beyond the URDF limits a reading is implausible
 _FACETS_EVERY_S = 0.1  # [s] the ground estimate's facets are predicted this often at most
+
+_P = ParamSpec("_P")
+
+
+def _never_raises(method: Callable[Concatenate[Stabiliser, float, _P], Decision]
+                  ) -> Callable[Concatenate[Stabiliser, float, _P], Decision]:
+    """An entry point of the control loop: any exception becomes a ``fault`` decision."""
+
+    @functools.wraps(method)
+    def guarded(self: Stabiliser, t: float, *args: _P.args, **kwargs: _P.kwargs) -> Decision:
+        try:
+            return method(self, t, *args, **kwargs)
+        except Exception as exc:  # never into the control loop
+            return self._fault(_finite_or_nan(t),
+                               f"internal error: {type(exc).__name__}: {exc}")
+
+    return guarded
+
+
+@dataclass
+class _Sensors:
+    """The latest accepted samples and what has been done with them."""
+
+    q: np.ndarray | None = None  # (nq,) the latest joints [rad]
+    tips: np.ndarray | None = None  # (L, 3) their foot tips in B [m]
+    t_joints: float = -math.inf  # [s]
+    rp: tuple[float, float] | None = None  # the latest IMU roll and pitch about H [rad]
+    t_imu: float = -math.inf  # [s]
+    new_joints: bool = False  # q is not yet in the list A
+    new_imu: bool = False  # rp is not yet learnt by the ground estimate
+    phase_index: int | None = None  # the tracker's cycle sample for q
+    facets: np.ndarray | None = None  # (m, 3) resting facets' normals in B ...
+    t_facets: float = -math.inf  # ... of the joint sample taken then [s]
+
+
+@dataclass
+class _Recovery:
+    """The recovery under way (beside its counters, :class:`RecoveryEffort`)."""
+
+    slip_legs: tuple[int, ...] = ()  # legs of the detection being recovered
+    recent_slip: tuple[int, ...] = ()  # ... of the last recovery, until the tracker re-arms
+    plan: Decision | None = None  # the ``recover`` decision being executed
+    gave_up: Decision | None = None  # the terminal decision
+    t_done: float = math.nan  # when the last path was reported done [s]
 
 
 class Stabiliser:
@@ -75,15 +122,13 @@ class Stabiliser:
         self._rng = np.random.default_rng(cfg.seed)
         self._pools = PhasePools.configured(self.index, cache.cycle_q, cfg)
         self.stable_list = self._new_list()
-        self._walk = CandidateWalk(self.stable_list, self.points, self.index, cache.model,
-                                   self.cmap.constraints, cfg)
-        self._check_step = cache.check_step
+        walk = CandidateWalk(self.stable_list, self.points, self.index, cache.model,
+                             self.cmap.constraints, cfg)
         # the margin is asked of the targets (P), not of every state on the way to one
-        self._plan_cmap = self.cmap.with_margin(0.0)
-        self._planner = RecoveryPlanner(self._plan_cmap, seed=cfg.seed,
-                                        straight_line_first=cfg.straight_line_first,
-                                        max_iterations=cfg.plan_iterations,
-                                        shortcut_steps=cfg.shortcut_steps)
+        plan_cmap = self.cmap.with_margin(0.0)
+        self._effort = RecoveryEffort(cfg, plan_cmap, cache.check_step)
+        self._attempts = RecoveryAttempts(cache.model, self.cmap, plan_cmap, cache.check_step,
+                                          walk, self._effort, cfg, self.log)
         self._tracker = CycleTracker(
             cache.model, cache.cycle_q, travel_limit=cfg.track_travel,
             speed_limit=cfg.track_speed, rate_samples=cfg.track_rate_samples,
@@ -92,231 +137,219 @@ class Stabiliser:
         self.ground = GroundPlane(enabled=cfg.estimate_ground,
                                   time_constant=cfg.ground_time_constant,
                                   rate_limit=cfg.ground_rate_limit, max_tilt=cfg.ground_tilt_max)
-        self._track_slip: tuple[int, ...] = ()  # legs of a tracking slip on this joint sample
-        self._phase_index: int | None = None  # the tracker's cycle sample for this sample
-        self._slip_legs: tuple[int, ...] = ()  # legs of the detection being recovered
-        self._recent_slip: tuple[int, ...] = ()  # ... of the last recovery, until re-armed
+        self._tracking = TrackingDetector(self._tracker) \
+            if cfg.track_detection and self.cmap.constraints.mode != "orientation" else None
+        self._constraints = ConstraintsDetector(self.cmap)
+        self._detectors = self._build_detectors()
         self._lower = np.asarray(cache.model.lower) - _JOINT_SLACK  # plausible readings
         self._upper = np.asarray(cache.model.upper) + _JOINT_SLACK
-        self._q: np.ndarray | None = None
-        self._tips: np.ndarray | None = None  # the foot tips of _q in B [m]
-        self._facets: np.ndarray | None = None  # (m, 3) resting facets' normals in B ...
-        self._t_facets = -math.inf  # ... of the joint sample taken then [s]
         self._ground_support = SupportPredictor(cache.model.n_legs, self.cmap.support.contact_tol)
-        self._t_joints = -math.inf
-        self._rp: tuple[float, float] | None = None
-        self._t_imu = -math.inf
-        self._new_joints = self._new_imu = False
-        self._mode = _Mode.WALKING
-        self._plan: Decision | None = None
-        self._gave_up: Decision | None = None
-        self._plan_id = 0
-        self._t_done = math.nan
-        self._effort = RecoveryEffort(cfg, self._plan_cmap, self._check_step)
-        self._no_candidate = False
+        self._sensors = _Sensors()
+        self._recovery = _Recovery()
+        self._mode = Mode.WALKING
+        self._handlers: dict[Mode, Callable[[float], Decision]] = {
+            Mode.WALKING: self._walking, Mode.RECOVERING: self._recovering,
+            Mode.EXECUTING: self._executing, Mode.SETTLING: self._settling,
+            Mode.GAVE_UP: self._gave_up}
+
+    def _build_detectors(self) -> list[Detector]:
+        """The detectors the config switches on, in the order the ``detected`` event's
+        ``by`` names them (a new detector: its module in :mod:`hexrun.detect` and a line
+        here)."""
+        detectors: list[Detector] = [self._constraints]
+        if self._tracking is not None:  # track_detection, and a mode that constrains tips
+            detectors.append(self._tracking)
+        return detectors
 
     # ------------------------------------------------------------------ sensor inputs
+    @_never_raises
     def on_joints(self, t: float, q: object) -> Decision:
         """A joint-angle sample (nq,) [rad] taken at ``t`` [s]."""
-        try:
-            tf, why = check_time(t, self._t_joints)
-            if why:
-                return self._fault(tf, f"joints: {why}")
-            reading = check_joints(q, self._lower, self._upper)
-            if reading.reason:
-                return self._fault(tf, f"joints: {reading.reason}")
-            self._q, self._t_joints, self._new_joints = reading.value, tf, True  # type: ignore[assignment]
-            self._tips = self.cache.model.tips_single(reading.value)  # (L, 3) in B [m]
-            self._track(tf, reading.value)  # type: ignore[arg-type]
-            return self._tick(tf)
-        except Exception as exc:  # never into the control loop
-            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+        s = self._sensors
+        tf, why = check_time(t, s.t_joints)
+        if why:
+            return self._fault(tf, f"joints: {why}")
+        reading = check_joints(q, self._lower, self._upper)
+        if reading.reason:
+            return self._fault(tf, f"joints: {reading.reason}")
+        s.q, s.t_joints, s.new_joints = reading.value, tf, True  # type: ignore[assignment]
+        s.tips = self.cache.model.tips_single(reading.value)  # (L, 3) in B [m]
+        self._observe(tf, s.q)  # type: ignore[arg-type]
+        return self._tick(tf)
 
+    @_never_raises
     def on_imu(self, t: float, quaternion: object) -> Decision:
         """An IMU orientation sample, quaternion (w, x, y, z) of B in a gravity-aligned frame."""
-        try:
-            tf, why = check_time(t, self._t_imu)
-            if why:
-                return self._fault(tf, f"IMU: {why}")
-            reading = check_quaternion(quaternion)
-            if reading.reason:
-                return self._fault(tf, f"IMU: {reading.reason}")
-            self._rp, self._t_imu, self._new_imu = reading.value, tf, True  # type: ignore[assignment]
-            return self._tick(tf)
-        except Exception as exc:
-            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+        s = self._sensors
+        tf, why = check_time(t, s.t_imu)
+        if why:
+            return self._fault(tf, f"IMU: {why}")
+        reading = check_quaternion(quaternion)
+        if reading.reason:
+            return self._fault(tf, f"IMU: {reading.reason}")
+        s.rp, s.t_imu, s.new_imu = reading.value, tf, True  # type: ignore[assignment]
+        return self._tick(tf)
 
+    @_never_raises
     def on_imu_roll_pitch(self, t: float, roll: float, pitch: float) -> Decision:
         """An IMU sample given as roll and pitch [rad] (the convention of hexrun)."""
-        try:
-            r, p = _finite_or_nan(roll), _finite_or_nan(pitch)
-            if math.isnan(r) or math.isnan(p):
-                return self._fault(_finite_or_nan(t), f"IMU: roll {roll!r:.40} and pitch "
-                                   f"{pitch!r:.40} must be finite numbers")
-            return self.on_imu(t, quaternion_from_roll_pitch(r, p))
-        except Exception as exc:
-            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+        r, p = _finite_or_nan(roll), _finite_or_nan(pitch)
+        if math.isnan(r) or math.isnan(p):
+            return self._fault(_finite_or_nan(t), f"IMU: roll {roll!r:.40} and pitch "
+                               f"{pitch!r:.40} must be finite numbers")
+        return self.on_imu(t, quaternion_from_roll_pitch(r, p))
 
+    @_never_raises
     def on_path_done(self, t: float) -> Decision:
         """The executor finished the last ``recover`` path at ``t`` [s]; re-check next."""
-        try:
-            tf, why = check_time(t, -math.inf)
-            if why:  # a NaN here would make every later sample look stale or fresh
-                return self._fault(tf, f"path done: {why}")
-            if self._mode is _Mode.EXECUTING:
-                self._mode = _Mode.SETTLING
-                self._t_done = tf
-                self._effort.executed()
-                self.log.emit(tf, "executed", plan_id=self._plan_id, paths=self._effort.paths)
-            return self._tick(tf) if self._q is not None and self._rp is not None else \
-                self._fault(tf, "waiting for sensors")
-        except Exception as exc:
-            return self._fault(_finite_or_nan(t), f"internal error: {type(exc).__name__}: {exc}")
+        tf, why = check_time(t, -math.inf)
+        if why:  # a NaN here would make every later sample look stale or fresh
+            return self._fault(tf, f"path done: {why}")
+        if self._mode is Mode.EXECUTING:
+            self._mode = Mode.SETTLING
+            self._recovery.t_done = tf
+            self._effort.executed()
+            self.log.emit(tf, "executed", plan_id=self._attempts.plan_id,
+                          paths=self._effort.paths)
+        s = self._sensors
+        return self._tick(tf) if s.q is not None and s.rp is not None else \
+            self._fault(tf, "waiting for sensors")
+
+    def _observe(self, t: float, q: np.ndarray) -> None:
+        """Run the cycle tracker on a new joint sample while walking (reset otherwise)."""
+        s = self._sensors
+        s.phase_index = None
+        if self._mode is not Mode.WALKING:
+            self._tracker.reset()
+            if self._tracking is not None:
+                self._tracking.forget()
+        elif self._tracking is not None:
+            verdict = self._tracking.observe(t, q, s.tips)  # type: ignore[arg-type]
+            s.phase_index = verdict.phase_index
+            if verdict.armed:  # back on the cycle: the last recovery is over
+                self._recovery.recent_slip = ()
 
     # ------------------------------------------------------------------ state machine
     def _tick(self, t: float) -> Decision:
-        if self._q is None or self._rp is None:
-            return self._fault(t, "waiting for " + ("joints" if self._q is None else "IMU"))
-        if t - self._t_joints > self.config.joint_timeout:
-            return self._fault(t, f"joints stale ({t - self._t_joints:.3f} s old)")
-        if t - self._t_imu > self.config.imu_timeout:
-            return self._fault(t, f"IMU stale ({t - self._t_imu:.3f} s old)")
-        if self._mode is _Mode.GAVE_UP:
-            return dataclasses.replace(self._gave_up, t=t)  # type: ignore[type-var]
-        if self._mode is _Mode.EXECUTING:
-            if t - self._effort.t_detect < self.config.recovery_max_time:
-                return self._plan  # type: ignore[return-value]
-            return self._give_up(t, f"no recovery within {self.config.recovery_max_time:g} s "
-                                 "of the detection (the last path was not reported done)")
-        q = self._q
-        if self._mode is _Mode.WALKING and not self.ground.known:
-            self._learn_ground(q)  # the first sample: the robot stands on the ground
-        roll, pitch = self.ground.about_ground(*self._rp)  # B about L
-        inside = self.cmap.contains_measured(q, roll, pitch, tips_in_body=self._tips)
-        if self._mode is _Mode.WALKING:
-            if inside and not self._track_slip:
-                self._learn_ground(q)
-                if self._new_joints:
-                    self.stable_list.populate(q, self._phase_index)
-                    self._new_joints = False
-                return Decision(Kind.CONTINUE, t)
-            self._detect(t, q, roll, pitch)
-        elif self._mode is _Mode.SETTLING:
-            if self._t_joints <= self._t_done or self._t_imu <= self._t_done:
-                return Decision(Kind.HOLD, t, reason="waiting for sensors after the path")
-            if inside:
-                return self._resume(t, q)
-            v = self.cmap.constraints.violation(self.cmap.measured(q, roll, pitch), inner=False)
-            off = self._effort.still_critical(q, roll, pitch)
-            self.log.emit(t, "still_critical", attempts=self._effort.attempts,
-                          legs=[self.cache.model.leg_names[i] for i in np.flatnonzero(v.tips[0])],
-                          tip_violation_m=v.tips[0], angle_violation_rad=v.angles[0],
-                          unexplained_roll=off[0], unexplained_pitch=off[1])
-            self._mode = _Mode.RECOVERING
-        elif inside:  # RECOVERING and the state came back by itself
-            return self._resume(t, q)
-        why = self._effort.exhausted(t)
-        return self._give_up(t, why) if why else self._attempt(t, q, roll, pitch)
+        s = self._sensors
+        if s.q is None or s.rp is None:
+            return self._fault(t, "waiting for " + ("joints" if s.q is None else "IMU"))
+        if t - s.t_joints > self.config.joint_timeout:
+            return self._fault(t, f"joints stale ({t - s.t_joints:.3f} s old)")
+        if t - s.t_imu > self.config.imu_timeout:
+            return self._fault(t, f"IMU stale ({t - s.t_imu:.3f} s old)")
+        return self._handlers[self._mode](t)
+
+    def _walking(self, t: float) -> Decision:
+        """The detectors judge the sample; none sees a slip: Algorithm 1, ``continue``."""
+        s = self._sensors
+        if not self.ground.known:
+            self._learn_ground(s.q)  # type: ignore[arg-type]  # the first sample: on the ground
+        sample = self._sample(t)
+        detection = combine({d.name: d.check(sample) for d in self._detectors})
+        if detection is None:
+            self._learn_ground(s.q)  # type: ignore[arg-type]
+            if s.new_joints:
+                self.stable_list.populate(s.q, s.phase_index)
+                s.new_joints = False
+            return Decision(Kind.CONTINUE, t)
+        self._detect(sample, detection)
+        return self._attempt(sample)
+
+    def _recovering(self, t: float) -> Decision:
+        """Back inside M_constr by itself: ``resume``; else the next planning attempt."""
+        sample = self._sample(t)
+        if self._inside(sample):
+            return self._resume(sample)
+        return self._attempt(sample)
+
+    def _executing(self, t: float) -> Decision:
+        """The path's ``recover`` decision again, until the recovery's time is up."""
+        if t - self._effort.t_detect < self.config.recovery_max_time:
+            return self._recovery.plan  # type: ignore[return-value]
+        return self._give_up(t, f"no recovery within {self.config.recovery_max_time:g} s "
+                             "of the detection (the last path was not reported done)")
+
+    def _settling(self, t: float) -> Decision:
+        """After a path: wait for fresh samples, then ``resume`` or recover again."""
+        s, r = self._sensors, self._recovery
+        if s.t_joints <= r.t_done or s.t_imu <= r.t_done:
+            return Decision(Kind.HOLD, t, reason="waiting for sensors after the path")
+        sample = self._sample(t)
+        if self._inside(sample):
+            return self._resume(sample)
+        v = self._constraints.violation(sample)
+        off = self._effort.still_critical(sample.q, sample.roll, sample.pitch)
+        self.log.emit(t, "still_critical", attempts=self._effort.attempts,
+                      legs=[self.cache.model.leg_names[i] for i in np.flatnonzero(v.tips[0])],
+                      tip_violation_m=v.tips[0], angle_violation_rad=v.angles[0],
+                      unexplained_roll=off[0], unexplained_pitch=off[1])
+        self._mode = Mode.RECOVERING
+        return self._attempt(sample)
+
+    def _gave_up(self, t: float) -> Decision:
+        """The terminal decision again, until :meth:`reset`."""
+        return dataclasses.replace(self._recovery.gave_up, t=t)  # type: ignore[type-var]
+
+    # ------------------------------------------------------------------ steps
+    def _sample(self, t: float) -> Sample:
+        """The latest joints with the latest IMU tilt about the ground (B about L)."""
+        s = self._sensors
+        roll, pitch = self.ground.about_ground(*s.rp)  # type: ignore[misc]
+        return Sample(t, s.q, s.tips, roll, pitch)  # type: ignore[arg-type]
+
+    def _inside(self, sample: Sample) -> bool:
+        """The sample is inside M_constr (the recovery is over)."""
+        return self.cmap.contains_measured(sample.q, sample.roll, sample.pitch,
+                                           tips_in_body=sample.tips_in_body)
 
     def _learn_ground(self, q: np.ndarray) -> None:
         """Feed a new IMU sample, with the resting facets of a joint sample at most
         ``_FACETS_EVERY_S`` older, to the ground estimate (only while stable, and at the
         very start). The facets need no margins: a predictor without them, at ~10 Hz."""
-        if not (self.ground.enabled and self._new_imu):
+        s = self._sensors
+        if not (self.ground.enabled and s.new_imu):
             return
-        if self._facets is None or self._t_joints - self._t_facets >= _FACETS_EVERY_S:
+        if s.facets is None or s.t_joints - s.t_facets >= _FACETS_EVERY_S:
             tips, com = self.cache.model.tips_and_com(q[None])
-            self._facets = self._ground_support.predict(tips, com).facet_normal
-            self._t_facets = self._t_joints
-        self.ground.learn(self._t_imu, *self._rp, self._facets)  # type: ignore[misc]
-        self._new_imu = False
+            s.facets = self._ground_support.predict(tips, com).facet_normal
+            s.t_facets = s.t_joints
+        self.ground.learn(s.t_imu, *s.rp, s.facets)  # type: ignore[misc]
+        s.new_imu = False
 
-    def _track(self, t: float, q: np.ndarray) -> None:
-        """Run the cycle tracker on a new joint sample while walking (reset otherwise)."""
-        self._track_slip = ()
-        self._phase_index = None
-        if self._mode is not _Mode.WALKING:
-            self._tracker.reset()
-        elif self.config.track_detection and self.cmap.constraints.mode != "orientation":
-            verdict = self._tracker.update(t, q, self._tips)
-            self._phase_index = verdict.phase_index
-            self._track_slip = verdict.legs if verdict.slipping else ()
-            if verdict.armed:  # back on the cycle: the last recovery is over
-                self._recent_slip = ()
-
-    def _detect(self, t: float, q: np.ndarray, roll: float, pitch: float) -> None:
-        state = self.cmap.measured(q, roll, pitch)
-        v_all = self.cmap.constraints.violation(state, inner=False)
+    def _detect(self, sample: Sample, detection: Detection) -> None:
+        """Log the detection and start a recovery of its legs."""
+        v_all = self._constraints.violation(sample)
         v = v_all.masked(self.cmap.constraints.mode)
         outside = [int(i) for i in np.flatnonzero(v.tips[0] > 0)]
         angles = [n for n, e in zip(("roll", "pitch"), v.angles[0], strict=True) if e > 0]
         names = self.cache.model.leg_names
-        by = ("constraints", "tracking") if (outside or angles) and self._track_slip else \
-            ("tracking",) if self._track_slip else ("constraints",)
+        tracking = detection.verdicts.get(TrackingDetector.name)
         ground = self.ground.ground_roll_pitch()
-        self.log.emit(t, "detected", legs=[names[i] for i in outside], angles=angles,
-                      tracking_legs=[names[i] for i in self._track_slip], by=list(by),
-                      roll=roll, pitch=pitch, tip_violation_m=v_all.tips[0],
-                      angle_violation_rad=v_all.angles[0], sets_in_list=len(self.stable_list),
+        self.log.emit(sample.t, "detected", legs=[names[i] for i in outside], angles=angles,
+                      tracking_legs=[names[i] for i in tracking.legs] if tracking else [],
+                      by=list(detection.by), roll=sample.roll, pitch=sample.pitch,
+                      tip_violation_m=v_all.tips[0], angle_violation_rad=v_all.angles[0],
+                      sets_in_list=len(self.stable_list),
                       ground_roll=ground[0], ground_pitch=ground[1])
-        tips = v_all.tips[0]  # the slipped legs, whatever the mode constrains
-        new = self._track_slip or tuple(int(i) for i in np.argsort(-tips) if tips[i] > 0)
+        r = self._recovery
         # a detection before the robot is back on its cycle continues the last recovery
-        self._slip_legs = self._recent_slip + tuple(i for i in new if i not in self._recent_slip)
-        self._track_slip = ()
-        self._mode = _Mode.RECOVERING
-        self._effort.start(t)
-        self._no_candidate = False
-        self._walk.start(self._slip_legs)
+        r.slip_legs = r.recent_slip + tuple(i for i in detection.legs
+                                            if i not in r.recent_slip)
+        self._mode = Mode.RECOVERING
+        self._effort.start(sample.t)
+        self._attempts.start(r.slip_legs)
 
-    def _attempt(self, t: float, q: np.ndarray, roll: float, pitch: float) -> Decision:
-        candidate = self._walk.next(t, q, self.log)
-        if candidate is None:
-            reason = (f"no candidate: the list is empty and P has no point within "
-                      f"{8 * self.config.radius:g} rad of c_current")
-            if not self._no_candidate:  # once per detection, not on every call
-                self.log.emit(t, "no_candidate", message=reason)
-                self._no_candidate = True
-            return Decision(Kind.HOLD, t, reason=reason)
-        self._no_candidate = False
-        effort = self._effort
-        t0 = time.perf_counter()
-        fields: dict[str, object] = {"attempt": effort.attempts + 1,
-                                     "set_age": candidate.set_age,
-                                     "member": candidate.member,
-                                     "from_cloud": candidate.from_cloud}
-        try:  # a failing attempt, whatever failed, is a hold: the next call tries the next
-            problem = build_recovery_problem(self._plan_cmap, q, roll, pitch, candidate.q,
-                                             check_step=self._check_step)
-            effort.attempt(problem.orientation_offset)
-            result = self._planner.plan(problem, self.config.plan_budget)
-            fields.update(status=result.status, plan_time_s=result.plan_time,
-                          states_checked=result.states_checked, iterations=result.iterations,
-                          capped=result.capped)
-            if result.status != "solved" or result.path is None:
-                self.log.emit(t, "attempt", **fields, message=result.message)
-                return Decision(Kind.HOLD, t, reason=f"attempt {effort.attempts}: "
-                                f"{result.status}")
-            path = densify(self.cache.model, result.path, self.config.path_tip_step)
-            times = time_parameterise(path, self.config.joint_speed)
-            command = compensated(self.cache.model, self.cmap.support, path,
-                                  self.config.servo_stiffness) \
-                if self.config.servo_stiffness > 0 else None
-        except Exception as exc:
-            if effort.attempts < fields["attempt"]:  # type: ignore[operator]
-                effort.attempt(np.zeros(2))  # the problem could not be built
-            fields.update(status="error", plan_time_s=time.perf_counter() - t0)
-            self.log.emit(t, "attempt", **fields, message=f"{type(exc).__name__}: {exc}")
-            return Decision(Kind.HOLD, t, reason=f"attempt {effort.attempts}: error")
-        effort.planned()
-        self._plan_id += 1
-        self.log.emit(t, "attempt", **fields, path_states=len(path),
-                      path_length_rad=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
-                      duration_s=float(times[-1]), call_time_s=time.perf_counter() - t0)
-        self._plan = Decision(Kind.RECOVER, t, path=path, times=times, command=command,
-                              plan_id=self._plan_id, reason=f"attempt {effort.attempts}")
-        self._mode = _Mode.EXECUTING
-        return self._plan
+    def _attempt(self, sample: Sample) -> Decision:
+        """Give up at a bound, else one planning attempt (a path: executing)."""
+        why = self._effort.exhausted(sample.t)
+        if why:
+            return self._give_up(sample.t, why)
+        d = self._attempts.next(sample.t, sample.q, sample.roll, sample.pitch)
+        if d.kind is Kind.RECOVER:
+            self._recovery.plan = dataclasses.replace(d, attempt=None)  # its repeats
+            self._mode = Mode.EXECUTING
+        return d
 
     def _give_up(self, t: float, why: str) -> Decision:
         """The terminal decision: hold the pose with a fault until :meth:`reset`."""
@@ -325,32 +358,33 @@ class Stabiliser:
         self.log.emit(t, "gave_up", reason=reason, attempts=e.attempts, executed_paths=e.paths,
                       t_detect=e.t_detect, unexplained_roll=e.offset[0],
                       unexplained_pitch=e.offset[1])
-        self._mode = _Mode.GAVE_UP
-        self._walk.stop()
-        self._gave_up = Decision(Kind.FAULT, t, reason=reason, t_detect=e.t_detect,
-                                 planning_calls=e.attempts, executed_paths=e.paths,
-                                 terminal=True)
-        return self._gave_up
+        self._mode = Mode.GAVE_UP
+        self._attempts.stop()
+        self._recovery.gave_up = Decision(Kind.FAULT, t, reason=reason, t_detect=e.t_detect,
+                                          planning_calls=e.attempts, executed_paths=e.paths,
+                                          terminal=True)
+        return self._recovery.gave_up
 
-    def _resume(self, t: float, q: np.ndarray) -> Decision:
+    def _resume(self, sample: Sample) -> Decision:
         """Back inside M_constr: the gait resumes at the slipped leg's lift-off (resume_phase
         "step_out", when the legs of the detection are known and lift off in the cycle) or
         at the cycle sample nearest c_current."""
+        t, r = sample.t, self._recovery
         how = self.config.resume_phase
-        idx = self._tracker.lift_off_index(self._slip_legs) if how == "step_out" else None
+        idx = self._tracker.lift_off_index(r.slip_legs) if how == "step_out" else None
         if idx is None:
-            d = np.linalg.norm(self.cache.cycle_q - q, axis=1)
+            d = np.linalg.norm(self.cache.cycle_q - sample.q, axis=1)
             idx, how = int(np.argmin(d)), "nearest"
         phase = float(self.cache.cycle_phase[idx])
         e = self._effort
         t_rec = t - e.t_detect
-        self._recent_slip, self._slip_legs = self._slip_legs, ()
+        r.recent_slip, r.slip_legs = r.slip_legs, ()
         self.log.emit(t, "resumed", t_rec_s=t_rec, attempts=e.attempts,
                       executed_paths=e.paths, phase=phase, phase_from=how)
-        self._mode = _Mode.WALKING
-        self._walk.stop()
+        self._mode = Mode.WALKING
+        self._attempts.stop()
         self._tracker.reset(idx, t + self.config.resume_blend)  # the gait goes on there
-        self._new_joints = False
+        self._sensors.new_joints = False
         return Decision(Kind.RESUME, t, phase=phase, reason=f"t_rec {t_rec:.3f} s",
                         t_detect=e.t_detect, planning_calls=e.attempts, executed_paths=e.paths)
 
@@ -360,22 +394,30 @@ class Stabiliser:
 
     # ------------------------------------------------------------------ housekeeping
     @property
+    def mode(self) -> Mode:
+        """The state of the stabiliser (see :class:`~hexrun.decision.Mode`)."""
+        return self._mode
+
+    @property
     def recovering(self) -> bool:
         """True from a detection until the gait resumes (or the stabiliser gave up)."""
-        return self._mode is not _Mode.WALKING
+        return self._mode is not Mode.WALKING
 
     def reset(self) -> None:
         """Start afresh after a terminal decision (an operator's call): walking, the list A
         emptied, the ground learnt again from the next sample (the tilt then is the ground)."""
-        self._mode = _Mode.WALKING
-        self._walk.stop()
-        self.stable_list = self._walk.stable_list = self._new_list()
+        self._mode = Mode.WALKING
+        self._attempts.stop()
+        self.stable_list = self._attempts.walk.stable_list = self._new_list()
         self.ground.reset()
-        self._facets = None
+        self._sensors.facets = None
         self._tracker.reset()
-        self._slip_legs = self._recent_slip = self._track_slip = ()
-        self._gave_up = None
-        self.log.emit(max(self._t_joints, self._t_imu), "reset")
+        if self._tracking is not None:
+            self._tracking.forget()
+        r = self._recovery
+        r.slip_legs = r.recent_slip = ()
+        r.gave_up = None
+        self.log.emit(max(self._sensors.t_joints, self._sensors.t_imu), "reset")
 
     def _new_list(self) -> StableList:
         cfg = self.config
@@ -384,7 +426,7 @@ class Stabiliser:
 
     def close(self) -> None:
         """Release the planner's OMPL objects and the log file."""
-        self._planner.close()
+        self._attempts.close()
         self.log.close()
 
 
@@ -394,4 +436,3 @@ def _finite_or_nan(t: object) -> float:
     except (TypeError, ValueError):
         return math.nan
     return tf if math.isfinite(tf) else math.nan
-

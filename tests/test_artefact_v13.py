@@ -117,7 +117,7 @@ def test_an_older_file_without_a_step_derives_it(written: Path, inputs: dict[str
     _as_12(written, {"check_step_rad": 0.0025})
     assert load(written).check_step == 0.0025
     stab = Stabiliser(load(written), RuntimeConfig())
-    assert stab._check_step == 0.0025  # what recovery problems are checked at
+    assert stab._attempts.check_step == 0.0025  # what recovery problems are checked at
     stab.close()
 
 

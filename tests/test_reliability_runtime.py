@@ -248,7 +248,7 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     stab, t, q = _slipped(cache, RuntimeConfig(straight_line_first=False, candidate_order="paper"))
     if where == "solve":
-        monkeypatch.setattr(stab._planner, "_planner", _Exploding())
+        monkeypatch.setattr(stab._attempts.planner, "_planner", _Exploding())
     elif where == "validity_callback":  # raised inside OMPL's motion validator
         real = rq.validity
 
@@ -262,7 +262,7 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
         def plan(problem: object, budget_s: float) -> object:
             raise RuntimeError("std::bad_cast")
 
-        monkeypatch.setattr(stab._planner, "plan", plan)
+        monkeypatch.setattr(stab._attempts.planner, "plan", plan)
     decisions = _hold_on(stab, t, q, 6)
     assert {d.kind for d in decisions} == {Kind.HOLD}
     attempts = stab.log.of("attempt")

@@ -154,7 +154,7 @@ def test_candidates_are_tried_cloud_points_first_then_the_currents(cache: Stable
         tried.append(problem.goal.copy())  # type: ignore[attr-defined]
         return PlanResult("timeout", None, 0.0, 0, "forced")
 
-    monkeypatch.setattr(stab._planner, "plan", fail)
+    monkeypatch.setattr(stab._attempts.planner, "plan", fail)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
     decisions = [stab.on_joints(t, slipped(cache))]
@@ -314,7 +314,7 @@ def test_the_gait_resumes_where_the_slipped_leg_lifts_off(cache: StableCache) ->
     stab = Stabiliser(cache, RuntimeConfig(resume_phase="nearest"))
     phase = _recover_and_resume(stab, cache)
     (event,) = stab.log.of("resumed")
-    q_end = stab._q  # the configuration it resumed from
+    q_end = stab._sensors.q  # the configuration it resumed from
     i = int(np.argmin(np.linalg.norm(cache.cycle_q - q_end, axis=1)))
     assert event["phase_from"] == "nearest" and phase == cache.cycle_phase[i]
     stab.close()
@@ -334,7 +334,7 @@ def test_central_order_tries_the_most_central_point_first(cache: StableCache,
         tried.append(problem.goal.copy())  # type: ignore[attr-defined]
         return PlanResult("timeout", None, 0.0, 0, "forced")
 
-    monkeypatch.setattr(stab._planner, "plan", fail)
+    monkeypatch.setattr(stab._attempts.planner, "plan", fail)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
     stab.on_joints(t, slipped(cache))

@@ -166,17 +166,15 @@ class Controller:
         simulated computer."""
         assert self.stab is not None
         start = max(self.busy_until, t_arrival)
-        log, cm = self.stab.log, self.compute
-        attempts = log.counts["attempt"]
+        cm = self.compute
         w0 = time.perf_counter()
         d = fn(*args)
         if cm.kind == "measured":
             spent = time.perf_counter() - w0
         else:
             spent = base
-            if log.counts["attempt"] > attempts:
-                spent += cm.attempt + cm.per_state * int(
-                    log.last["attempt"].get("states_checked", 0))
+            if d.attempt is not None:  # the call made a planning attempt
+                spent += cm.attempt + cm.per_state * int(d.attempt.states_checked)
         spent *= cm.scale
         self.compute_s += spent
         self.busy_until = start + spent
