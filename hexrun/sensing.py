@@ -9,6 +9,7 @@ refused with a reason and the previous sample stays in force.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -69,3 +70,28 @@ def check_quaternion(quat: object, tolerance: float = 0.1) -> Reading:
     if abs(norm - 1.0) > tolerance:
         return Reading(None, f"IMU quaternion norm {norm:.3f} is not 1")
     return Reading(roll_pitch_from_quaternion(w / norm, x / norm, y / norm, z / norm), "")
+
+
+@dataclass
+class SensorState:
+    """The stabiliser's latest accepted samples and what has been done with them."""
+
+    q: np.ndarray | None = None  # (nq,) the latest joints [rad]
+    tips: np.ndarray | None = None  # (L, 3) their foot tips in B [m]
+    t_joints: float = -math.inf  # [s]
+    rp: tuple[float, float] | None = None  # the latest IMU roll and pitch about H [rad]
+    t_imu: float = -math.inf  # [s]
+    new_joints: bool = False  # q is not yet in the list A
+    new_imu: bool = False  # rp is not yet learnt by the ground estimate
+    phase_index: int | None = None  # the tracker's cycle sample for q
+    facets: np.ndarray | None = None  # (m, 3) resting facets' normals in B ...
+    t_facets: float = -math.inf  # ... of the joint sample taken then [s]
+
+
+def finite_or_nan(t: object) -> float:
+    """``t`` as a float if it is a finite number, else NaN."""
+    try:
+        tf = float(t)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+    return tf if math.isfinite(tf) else math.nan

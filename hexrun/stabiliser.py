@@ -1,15 +1,10 @@
 """The stabiliser: what the robot's control loop calls on every sensor update.
 
-Each call (:meth:`Stabiliser.on_joints`, :meth:`Stabiliser.on_imu`,
-:meth:`Stabiliser.on_path_done`) returns a :class:`~hexrun.decision.Decision` and never
-raises. A state machine (:class:`~hexrun.decision.Mode`, one handler per state): while
-walking, the detectors (:mod:`hexrun.detect`: M_constr, paper section 2.2, with the IMU's tilt
-about the learnt ground plane, and the supporting-feet tracker) judge each sample and
-Algorithm 1 adds a set to the list A for every new joint sample while none sees a slip; on a
-detection Algorithm 2 walks the candidates, one planning attempt per call
-(:mod:`hexrun.recovery.attempt`), hands out the path and re-checks after it has been executed,
-until the state is inside M_constr again, or gives up within bounded attempts and time (a
-terminal ``fault``). docs/runtime.md has the details.
+Each call returns a :class:`~hexrun.decision.Decision` and never raises. A state machine
+(:class:`~hexrun.decision.Mode`, one handler per state): while walking the detectors
+(:mod:`hexrun.detect`) judge each sample and Algorithm 1 fills the list A; on a detection
+Algorithm 2 makes one planning attempt per call (:mod:`hexrun.recovery.attempt`) until the
+state is inside M_constr again, or gives up (a terminal ``fault``). docs/runtime.md, "States".
 """
 
 from __future__ import annotations
@@ -18,7 +13,6 @@ import dataclasses
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Concatenate, ParamSpec
 
 import numpy as np
@@ -42,8 +36,9 @@ from hexrun.model.constraints import ConstraintMap
 from hexrun.model.support import SupportPredictor
 from hexrun.recovery.attempt import RecoveryAttempts
 from hexrun.recovery.effort import RecoveryEffort
+from hexrun.recovery.state import RecoveryState
 from hexrun.recovery.walk import CandidateWalk
-from hexrun.sensing import check_joints, check_quaternion, check_time
+from hexrun.sensing import SensorState, check_joints, check_quaternion, check_time, finite_or_nan
 from hexrun.stable_list.pools import PhasePools
 from hexrun.stable_list.populate import StableList
 
@@ -62,37 +57,10 @@ def _never_raises(method: Callable[Concatenate[Stabiliser, float, _P], Decision]
         try:
             return method(self, t, *args, **kwargs)
         except Exception as exc:  # never into the control loop
-            return self._fault(_finite_or_nan(t),
+            return self._fault(finite_or_nan(t),
                                f"internal error: {type(exc).__name__}: {exc}")
 
     return guarded
-
-
-@dataclass
-class _Sensors:
-    """The latest accepted samples and what has been done with them."""
-
-    q: np.ndarray | None = None  # (nq,) the latest joints [rad]
-    tips: np.ndarray | None = None  # (L, 3) their foot tips in B [m]
-    t_joints: float = -math.inf  # [s]
-    rp: tuple[float, float] | None = None  # the latest IMU roll and pitch about H [rad]
-    t_imu: float = -math.inf  # [s]
-    new_joints: bool = False  # q is not yet in the list A
-    new_imu: bool = False  # rp is not yet learnt by the ground estimate
-    phase_index: int | None = None  # the tracker's cycle sample for q
-    facets: np.ndarray | None = None  # (m, 3) resting facets' normals in B ...
-    t_facets: float = -math.inf  # ... of the joint sample taken then [s]
-
-
-@dataclass
-class _Recovery:
-    """The recovery under way (beside its counters, :class:`RecoveryEffort`)."""
-
-    slip_legs: tuple[int, ...] = ()  # legs of the detection being recovered
-    recent_slip: tuple[int, ...] = ()  # ... of the last recovery, until the tracker re-arms
-    plan: Decision | None = None  # the ``recover`` decision being executed
-    gave_up: Decision | None = None  # the terminal decision
-    t_done: float = math.nan  # when the last path was reported done [s]
 
 
 class Stabiliser:
@@ -144,8 +112,8 @@ class Stabiliser:
         self._lower = np.asarray(cache.model.lower) - _JOINT_SLACK  # plausible readings
         self._upper = np.asarray(cache.model.upper) + _JOINT_SLACK
         self._ground_support = SupportPredictor(cache.model.n_legs, self.cmap.support.contact_tol)
-        self._sensors = _Sensors()
-        self._recovery = _Recovery()
+        self._sensors = SensorState()
+        self._recovery = RecoveryState()
         self._mode = Mode.WALKING
         self._handlers: dict[Mode, Callable[[float], Decision]] = {
             Mode.WALKING: self._walking, Mode.RECOVERING: self._recovering,
@@ -193,9 +161,9 @@ class Stabiliser:
     @_never_raises
     def on_imu_roll_pitch(self, t: float, roll: float, pitch: float) -> Decision:
         """An IMU sample given as roll and pitch [rad] (the convention of hexrun)."""
-        r, p = _finite_or_nan(roll), _finite_or_nan(pitch)
+        r, p = finite_or_nan(roll), finite_or_nan(pitch)
         if math.isnan(r) or math.isnan(p):
-            return self._fault(_finite_or_nan(t), f"IMU: roll {roll!r:.40} and pitch "
+            return self._fault(finite_or_nan(t), f"IMU: roll {roll!r:.40} and pitch "
                                f"{pitch!r:.40} must be finite numbers")
         return self.on_imu(t, quaternion_from_roll_pitch(r, p))
 
@@ -429,10 +397,3 @@ class Stabiliser:
         self._attempts.close()
         self.log.close()
 
-
-def _finite_or_nan(t: object) -> float:
-    try:
-        tf = float(t)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return math.nan
-    return tf if math.isfinite(tf) else math.nan

@@ -15,7 +15,7 @@ from hexrun.config import RuntimeConfig
 from hexrun.cycle import cycle_sample_dt
 from hexrun.events import EventLog
 from hexrun.recovery.query import PlanResult
-from hexrun.stabiliser import Kind, Stabiliser
+from hexrun.stabiliser import Kind, Mode, Stabiliser
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -124,9 +124,16 @@ def test_recovery_path_starts_at_c_current_ends_in_m_stable_and_resumes(
     assert speed.max() <= cfg.joint_speed * (1 + 1e-9)
     tips = cache.model.tips_in_body(path)
     assert np.linalg.norm(np.diff(tips, axis=0), axis=-1).max() <= cfg.path_tip_step + 1e-9
-    # while executing, the same plan is repeated
+    # the decision carries the attempt's work, as its event logs it
+    last = stab.log.last["attempt"]
+    assert stab.mode is Mode.EXECUTING and d.attempt is not None
+    assert (d.attempt.status, d.attempt.states_checked, d.attempt.iterations) == (
+        last["status"], last["states_checked"], last["iterations"])
+    assert d.attempt.planning_calls == len(stab.log.of("attempt"))
+    # while executing, the same plan is repeated, without an attempt of its own
     again = stab.on_imu(t + 0.01, LEVEL)
     assert again.kind is Kind.RECOVER and again.plan_id == d.plan_id
+    assert again.attempt is None
     t_end = t + float(times[-1])
     assert stab.on_path_done(t_end).kind is Kind.FAULT  # joints are stale until a new sample
     stab.on_imu(t_end + 0.005, LEVEL)
