@@ -12,10 +12,10 @@ import pytest
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
-from hexrun.detect.tracker import cycle_sample_dt
+from hexrun.cycle import cycle_sample_dt
 from hexrun.events import EventLog
 from hexrun.recovery.query import PlanResult
-from hexrun.stabiliser import Kind, Stabiliser
+from hexrun.stabiliser import Kind, Mode, Stabiliser
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "phantomx_tripod.toml"
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -124,9 +124,16 @@ def test_recovery_path_starts_at_c_current_ends_in_m_stable_and_resumes(
     assert speed.max() <= cfg.joint_speed * (1 + 1e-9)
     tips = cache.model.tips_in_body(path)
     assert np.linalg.norm(np.diff(tips, axis=0), axis=-1).max() <= cfg.path_tip_step + 1e-9
-    # while executing, the same plan is repeated
+    # the decision carries the attempt's work, as its event logs it
+    last = stab.log.last["attempt"]
+    assert stab.mode is Mode.EXECUTING and d.attempt is not None
+    assert (d.attempt.status, d.attempt.states_checked, d.attempt.iterations) == (
+        last["status"], last["states_checked"], last["iterations"])
+    assert d.attempt.planning_calls == len(stab.log.of("attempt"))
+    # while executing, the same plan is repeated, without an attempt of its own
     again = stab.on_imu(t + 0.01, LEVEL)
     assert again.kind is Kind.RECOVER and again.plan_id == d.plan_id
+    assert again.attempt is None
     t_end = t + float(times[-1])
     assert stab.on_path_done(t_end).kind is Kind.FAULT  # joints are stale until a new sample
     stab.on_imu(t_end + 0.005, LEVEL)
@@ -154,7 +161,7 @@ def test_candidates_are_tried_cloud_points_first_then_the_currents(cache: Stable
         tried.append(problem.goal.copy())  # type: ignore[attr-defined]
         return PlanResult("timeout", None, 0.0, 0, "forced")
 
-    monkeypatch.setattr(stab._planner, "plan", fail)
+    monkeypatch.setattr(stab._attempts.planner, "plan", fail)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
     decisions = [stab.on_joints(t, slipped(cache))]
@@ -264,7 +271,7 @@ def test_a_fast_slide_inside_m_constr_is_detected_by_tracking(
     walk(stab, cache, 1.0)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
-    leg = int(np.flatnonzero(stab._tracker._supporting[stab._tracker._last])[0])
+    leg = int(np.flatnonzero(stab._tracker.schedule.supporting[stab._tracker.phase.index])[0])
     side = 1.0 if cache.model.tips_in_body(on(cache))[leg, 1] > 0 else -1.0
     q = slipped(cache, leg, dx=0.0, dy=0.025 * side)  # 25 mm outward in one sample
 
@@ -314,7 +321,7 @@ def test_the_gait_resumes_where_the_slipped_leg_lifts_off(cache: StableCache) ->
     stab = Stabiliser(cache, RuntimeConfig(resume_phase="nearest"))
     phase = _recover_and_resume(stab, cache)
     (event,) = stab.log.of("resumed")
-    q_end = stab._q  # the configuration it resumed from
+    q_end = stab._sensors.q  # the configuration it resumed from
     i = int(np.argmin(np.linalg.norm(cache.cycle_q - q_end, axis=1)))
     assert event["phase_from"] == "nearest" and phase == cache.cycle_phase[i]
     stab.close()
@@ -334,7 +341,7 @@ def test_central_order_tries_the_most_central_point_first(cache: StableCache,
         tried.append(problem.goal.copy())  # type: ignore[attr-defined]
         return PlanResult("timeout", None, 0.0, 0, "forced")
 
-    monkeypatch.setattr(stab._planner, "plan", fail)
+    monkeypatch.setattr(stab._attempts.planner, "plan", fail)
     t = 1.0 + 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
     stab.on_joints(t, slipped(cache))
