@@ -14,7 +14,6 @@ from itertools import combinations
 
 import numpy as np
 import pytest
-from robots import HexapodSpec
 from scipy.spatial import ConvexHull
 
 from hexrun.model import support
@@ -27,6 +26,7 @@ from hexrun.model.support_reference import (
     Resting,
     resting_facets_reference,
 )
+from hexsim.synthetic.robots import HexapodSpec
 
 ATOL = 1e-12  # [m] or [rad]
 TOL = 1e-3  # [m] contact tolerance of the generated cases
