@@ -14,7 +14,22 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hexrun.config.runtime import MODES, RUNTIME_KEYS, RuntimeConfig, read_runtime
+from hexrun.config.param import (
+    CUSTOM,
+    DEG,
+    INTEGER,
+    MM,
+    NAMES,
+    NUMBERS,
+    STRING,
+    Param,
+    keys_of,
+    param,
+    params_of,
+    read_params,
+    si_unit,
+)
+from hexrun.config.runtime import MODES, RUNTIME_PARAMS, RuntimeConfig, read_runtime
 from hexrun.config.table import Problems, Table, read_toml, unknown_keys
 from hexrun.errors import ConfigError
 
@@ -22,101 +37,136 @@ DEFAULT_MIN_MARGIN_MM = 5.0
 """Default ``constraints.min_stability_margin_mm`` (why 5 mm: docs/method.md, section 4)."""
 
 
+_COUNT = {"kind": INTEGER, "unit_text": "count"}
+_RAD = si_unit("rad")
+
+
 @dataclass(frozen=True)
 class RobotConfig:
-    """Where the robot description is and how to read it.
+    """Where the robot description is and how to read it (``[robot]``).
 
     Attributes:
         urdf_path: absolute path of the URDF file.
-        base_link: body link (frame B).
-        legs: leg names in configuration order; q is leg-major in this order.
-        foot_frames: the foot-tip link of each leg.
-        joints_per_leg: moving joints per leg, checked against the URDF.
+        foot_frames: the foot-tip link of each leg, in ``legs``' order.
     """
 
-    urdf_path: str
-    base_link: str
-    legs: tuple[str, ...]
-    foot_frames: tuple[str, ...]
-    joints_per_leg: int
+    urdf_path: str = param(
+        "urdf", "the URDF, relative to this file (or absolute)", kind=CUSTOM, unit_text="path",
+        port="yours")
+    base_link: str = param(
+        "base_link", "the URDF link of the body frame B: x forward, y left, z up "
+        "([frames.md](frames.md))", kind=STRING, unit_text="name",
+        port="the link at the centre of your hip plane; re-orient it in the URDF if your base "
+        "is not x forward, z up")
+    legs: tuple[str, ...] = param(
+        "legs", "leg names in configuration order; q is leg-major in this order", kind=NAMES,
+        unit_text="names",
+        port="your legs, any names; the order fixes the joint order of every q")
+    foot_frames: tuple[str, ...] = param(
+        "foot_frame", "the foot-tip link of each leg, `{leg}` replaced by the leg name",
+        kind=CUSTOM, unit_text="pattern",
+        port="a link at the centre of the foot's contact (add a fixed link to the URDF if "
+        "needed)")
+    joints_per_leg: int = param(
+        "joints_per_leg", "moving joints from the body to each foot, checked against the URDF",
+        lo=1, hi=12, port="3 for coxa-femur-tibia legs", **_COUNT)
 
 
 @dataclass(frozen=True)
 class StanceConfig:
-    """Nominal standing posture (defines the cuboid centres).
+    """Nominal standing posture (defines the cuboid centres; ``[stance]``).
 
     Attributes:
-        body_height: height of B's origin above the tip plane [m].
-        foot_reach: horizontal distance of each nominal tip from its first joint [m].
         ik_seed: (joints_per_leg,) joint guess that picks the IK branch of the first leg;
             the other legs' follow it, mirrored where their joint axes are (see
             :func:`hexrun.model.robot.ik_seeds`) [rad].
         ik_seed_by_leg: (leg name, seed) pairs that replace that seed for these legs [rad].
     """
 
-    body_height: float
-    foot_reach: float
-    ik_seed: tuple[float, ...]
-    ik_seed_by_leg: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    body_height: float = param(
+        "body_height_mm", "height of B's origin above the plane of the feet", MM, lo=0,
+        lo_open=True, port="your standing height")
+    foot_reach: float = param(
+        "foot_reach_mm", "horizontal distance of each nominal foot from its first joint, along "
+        "the leg's direction at q = 0", MM, lo=0, lo_open=True,
+        port="a comfortable reach, well inside the leg's workspace")
+    ik_seed: tuple[float, ...] = param(
+        "ik_seed_deg", "the first leg's joint guess that picks the IK branch (knee up); every "
+        "other leg takes it negated where its joint axis, in its own leg frame, turns the other "
+        "way (mirrored URDFs)", DEG, kind=CUSTOM, unit_text="deg, `joints_per_leg` values",
+        port="angles near your standing posture")
+    ik_seed_by_leg: tuple[tuple[str, tuple[float, ...]], ...] = param(
+        "ik_seed_by_leg_deg", "seeds for named legs, replacing the automatic mirror", DEG,
+        kind=CUSTOM, unit_text="inline table: leg name -> deg, `joints_per_leg` values",
+        default=(), default_text="`{}`", port="only if that picks the wrong branch for a leg")
 
 
 @dataclass(frozen=True)
 class ConstraintConfig:
-    """T_constr (outer cuboids D) and T_stable (inner cuboids d), and Theta.
+    """T_constr (outer cuboids D) and T_stable (inner cuboids d), and Theta
+    (``[constraints]``)."""
 
-    Attributes:
-        mode: which constraints apply: "tips", "orientation" or "both".
-        outer_size: (3,) full edge lengths D_x, D_y, D_z of the M_constr cuboids [m].
-        inner_size: (3,) full edge lengths d_x, d_y, d_z of the M_stable cuboids [m].
-        roll_limit: |roll| bound [rad]. pitch_limit: |pitch| bound [rad].
-        contact_tol: a tip this close to the support plane is in contact [m].
-        min_margin: required static stability margin for the model prediction [m].
-    """
-
-    mode: str
-    outer_size: tuple[float, float, float]
-    inner_size: tuple[float, float, float]
-    roll_limit: float
-    pitch_limit: float
-    contact_tol: float
-    min_margin: float
+    mode: str = param("mode", "which constraints define M_stable for the build", kind=STRING,
+                      choices=MODES, port="`both` (the paper's best)")
+    outer_size: tuple[float, float, float] = param(
+        "outer_size_mm", "D: full edge lengths x, y, z of each foot's outer cuboid; leaving "
+        "it is a detection", MM, kind=NUMBERS, n=3, lo=0, lo_open=True,
+        unit_text="mm, 3 values",
+        port="a little more than your gait moves a foot (stance stroke + margin in x; lift + "
+        "margin in z)")
+    inner_size: tuple[float, float, float] = param(
+        "inner_size_mm", "d: the inner cuboid, every edge smaller than D's; the cache lies "
+        "inside", MM, kind=NUMBERS, n=3, lo=0, lo_open=True, unit_text="mm, 3 values",
+        port="the gait must stay inside (record-cycle checks it)")
+    roll_limit: float = param("roll_limit_deg", "Θ: the largest |roll|", DEG, lo=0,
+                              lo_open=True, hi=89, port="what your robot tolerates while walking")
+    pitch_limit: float = param("pitch_limit_deg", "Θ: the largest |pitch|", DEG, lo=0,
+                               lo_open=True, hi=89, port="likewise")
+    contact_tol: float = param(
+        "contact_tol_mm", "a foot this close to the support plane counts as in contact", MM,
+        lo=0, lo_open=True, default=0.001, port="about the foot's compliance")
+    min_margin: float = param(
+        "min_stability_margin_mm", "required static stability margin of predicted "
+        "configurations, on every resting facet ([method.md](method.md), section 4)", MM, lo=0,
+        default=DEFAULT_MIN_MARGIN_MM / 1000,
+        port="about the tip error of a servo count or two, plus your CoM's uncertainty")
 
 
 @dataclass(frozen=True)
 class GaitConfig:
-    """Alternating tripod gait, walking straight along +x of B.
+    """Alternating tripod gait, walking straight along +x of B (``[gait]``)."""
 
-    Attributes:
-        tripods: two groups of legs that swing together.
-        period: cycle duration [s]. step_length: tip travel per stance along x [m].
-        lift_height: swing apex above the ground [m].
-        samples: configurations per recorded cycle.
-    """
-
-    tripods: tuple[tuple[str, ...], tuple[str, ...]]
-    period: float
-    step_length: float
-    lift_height: float
-    samples: int
+    tripods: tuple[tuple[str, ...], tuple[str, ...]] = param(
+        "tripods", "the legs that swing together; phase 0 is where `tripods[0]` touches down",
+        kind=CUSTOM, unit_text="two lists of leg names", port="alternate left/right, front to "
+        "back")
+    period: float = param("period_s", "one cycle", si_unit("s"), lo=0, lo_open=True,
+                          port="your gait's period (`record-cycle --from-bag` measures it)")
+    step_length: float = param("step_length_mm", "foot travel per stance along x", MM, lo=0)
+    lift_height: float = param("lift_height_mm", "swing apex above the ground", MM, lo=0,
+                               port="below d_z / 2, or the swing leaves M_stable")
+    samples: int = param("samples", "configurations per recorded cycle", lo=8, hi=1_000_000,
+                         port="400 is plenty", **_COUNT)
 
 
 @dataclass(frozen=True)
 class BuildConfig:
-    """Offline cache build (hexcache build).
+    """Offline cache build (``[build]``, hexcache build)."""
 
-    Attributes:
-        seeds: number of seeds (trees) on the cycle. nodes_per_tree: nodes per tree.
-        seed: master random seed. range: RRT step length in joint space [rad].
-        bounds_margin: margin around the cycle's joint box for the RRT bounds [rad].
-        tip_resolution: largest tip displacement between motion-checked states [m].
-    """
-
-    seeds: int
-    nodes_per_tree: int
-    seed: int
-    range: float
-    bounds_margin: float
-    tip_resolution: float
+    seeds: int = param("seeds", "trees, seeded evenly along the cycle", lo=1, hi=100_000,
+                       port="48", **_COUNT)
+    nodes_per_tree: int = param("nodes_per_tree", "nodes per tree; P has seeds x nodes points",
+                                lo=1, hi=10_000_000, port="500", **_COUNT)
+    seed: int = param("seed", "master random seed (the build is bit-identical for any "
+                      "`--jobs`)", kind=INTEGER, unit_text="integer", lo=0, hi=2**31 - 1)
+    range: float = param("range_rad", "RRT step in joint space (18-D Euclidean)", _RAD, lo=0,
+                         lo_open=True, port="0.05")
+    bounds_margin: float = param(
+        "bounds_margin_rad", "sampling box: the cycle's joint range widened by this, clipped to "
+        "the limits", _RAD, lo=0, port="0.25")
+    tip_resolution: float = param(
+        "tip_resolution_mm", "the largest foot motion between two checked states of an edge",
+        MM, lo=0, lo_open=True, port="3.0")
 
 
 WORLD_TABLES = ("sim", "experiment", "baseline", "scenario")
@@ -144,27 +194,22 @@ class HexstabConfig:
 
 
 # --------------------------------------------------------------------------- reading
+TABLE_PARAMS: dict[str, tuple[Param, ...]] = {
+    "robot": params_of(RobotConfig), "stance": params_of(StanceConfig),
+    "constraints": params_of(ConstraintConfig), "gait": params_of(GaitConfig),
+    "build": params_of(BuildConfig), "runtime": RUNTIME_PARAMS}
+"""Every robot-side table and its declared keys (docs/config.md's tables)."""
 SCHEMA: dict[str, tuple[str, ...]] = {
-    "robot": ("urdf", "base_link", "legs", "foot_frame", "joints_per_leg"),
-    "stance": ("body_height_mm", "foot_reach_mm", "ik_seed_deg", "ik_seed_by_leg_deg"),
-    "constraints": ("mode", "outer_size_mm", "inner_size_mm", "roll_limit_deg",
-                    "pitch_limit_deg", "contact_tol_mm", "min_stability_margin_mm"),
-    "gait": ("tripods", "period_s", "step_length_mm", "lift_height_mm", "samples"),
-    "build": ("seeds", "nodes_per_tree", "seed", "range_rad", "bounds_margin_rad",
-              "tip_resolution_mm"),
-    "runtime": tuple(key for key, _ in RUNTIME_KEYS.values()),
-}
+    name: keys_of(params) for name, params in TABLE_PARAMS.items()}
 """Every table of the config file and its keys: what unknown keys are checked against.
-A new table or key is one entry here (and the code that reads it). ``"NAME.*"`` stands for
-a table of named sub-tables ([NAME.anything]) with those keys. Documented in
-docs/config.md."""
+``"NAME.*"`` stands for a table of named sub-tables ([NAME.anything]) with those keys."""
 
 REQUIRED_TABLES = ("robot", "stance", "constraints", "gait", "build")
 
 
 def _robot(t: Table, base_dir: Path) -> RobotConfig | None:
-    urdf, legs, pattern = t.string("urdf"), t.names("legs"), t.string("foot_frame")
-    base, joints = t.string("base_link"), t.integer("joints_per_leg", lo=1, hi=12)
+    values = read_params(t, TABLE_PARAMS["robot"])
+    urdf, pattern = t.string("urdf"), t.string("foot_frame")
     urdf_path = None
     if urdf is not None:
         urdf_path = Path(urdf) if Path(urdf).is_absolute() else base_dir / urdf
@@ -172,74 +217,55 @@ def _robot(t: Table, base_dir: Path) -> RobotConfig | None:
             t.fail(ConfigError(t.key("urdf"), urdf, f"an existing file (looked at {urdf_path})"))
     if pattern is not None and "{leg}" not in pattern:
         t.fail(ConfigError(t.key("foot_frame"), pattern, "a pattern containing '{leg}'"))
-    if t.failed:
+    if t.failed or urdf_path is None or pattern is None:
         return None
     return RobotConfig(
-        urdf_path=str(urdf_path.resolve()), base_link=base, legs=legs,  # type: ignore[union-attr, arg-type]
-        foot_frames=tuple(pattern.replace("{leg}", leg) for leg in legs),  # type: ignore[union-attr]
-        joints_per_leg=joints)  # type: ignore[arg-type]
+        urdf_path=str(urdf_path.resolve()),
+        foot_frames=tuple(pattern.replace("{leg}", leg) for leg in values["legs"]), **values)
 
 
 def _stance(t: Table, joints_per_leg: int | None,
             legs: tuple[str, ...] | None) -> StanceConfig | None:
-    height = t.number("body_height_mm", lo=0, lo_open=True)
-    reach = t.number("foot_reach_mm", lo=0, lo_open=True)
+    values = read_params(t, TABLE_PARAMS["stance"])
     seed = t.numbers("ik_seed_deg", joints_per_leg)
     by_leg: list[tuple[str, tuple[float, ...]]] = []
     per = t.table("ik_seed_by_leg_deg", default={})  # { leg = [deg, ...] }, optional
     for leg in per.data if per is not None else ():
         if legs is not None and leg not in legs:
-            t.fail(ConfigError(per.key(leg), per.data[leg],  # type: ignore[union-attr]
+            t.fail(ConfigError(per.key(leg), per.data[leg],
                                f"a leg name from robot.legs ({', '.join(legs)})"))
             continue
-        values = per.numbers(leg, joints_per_leg)  # type: ignore[union-attr]
-        if values is not None:
-            by_leg.append((leg, tuple(math.radians(v) for v in values)))
-    if t.failed:
+        leg_seed = per.numbers(leg, joints_per_leg)
+        if leg_seed is not None:
+            by_leg.append((leg, tuple(math.radians(v) for v in leg_seed)))
+    if t.failed or seed is None:
         return None
-    return StanceConfig(body_height=height / 1000, foot_reach=reach / 1000,  # type: ignore[operator]
-                        ik_seed=tuple(math.radians(v) for v in seed),  # type: ignore[union-attr]
-                        ik_seed_by_leg=tuple(by_leg))
+    return StanceConfig(ik_seed=tuple(math.radians(v) for v in seed),
+                        ik_seed_by_leg=tuple(by_leg), **values)
 
 
 def _constraints(t: Table) -> ConstraintConfig | None:
-    outer = t.numbers("outer_size_mm", 3, positive=True)
-    inner = t.numbers("inner_size_mm", 3, positive=True)
-    mode = t.string("mode", MODES)
-    roll = t.number("roll_limit_deg", lo=0, hi=89, lo_open=True)
-    pitch = t.number("pitch_limit_deg", lo=0, hi=89, lo_open=True)
-    contact = t.number("contact_tol_mm", lo=0, lo_open=True, default=1.0)
-    margin = t.number("min_stability_margin_mm", lo=0, default=DEFAULT_MIN_MARGIN_MM)
+    values = read_params(t, TABLE_PARAMS["constraints"])
+    outer, inner = values.get("outer_size"), values.get("inner_size")
     if outer is not None and inner is not None:
-        for axis, o, i in zip("xyz", outer, inner, strict=True):
+        for axis, o, i in zip("xyz", t.data["outer_size_mm"], t.data["inner_size_mm"],
+                              strict=True):
             if not i < o:
-                t.fail(ConfigError(t.key("inner_size_mm"), list(inner),
+                t.fail(ConfigError(t.key("inner_size_mm"), t.data["inner_size_mm"],
                                    f"each inner edge smaller than the outer one "
-                                   f"({axis}: {i} >= {o})"))
+                                   f"({axis}: {float(i)} >= {float(o)})"))
                 break
-    if t.failed:
-        return None
-    return ConstraintConfig(
-        mode=mode,  # type: ignore[arg-type]
-        outer_size=tuple(v / 1000 for v in outer),  # type: ignore[arg-type, union-attr]
-        inner_size=tuple(v / 1000 for v in inner),  # type: ignore[arg-type, union-attr]
-        roll_limit=math.radians(roll), pitch_limit=math.radians(pitch),  # type: ignore[arg-type]
-        contact_tol=contact / 1000, min_margin=margin / 1000)  # type: ignore[operator]
+    return None if t.failed else ConstraintConfig(**values)
 
 
 def _gait(t: Table, legs: tuple[str, ...] | None) -> GaitConfig | None:
     raw = t.raw("tripods")
-    period = t.number("period_s", lo=0, lo_open=True)
-    step = t.number("step_length_mm", lo=0)
-    lift = t.number("lift_height_mm", lo=0)
-    samples = t.integer("samples", lo=8, hi=1_000_000)
+    values = read_params(t, TABLE_PARAMS["gait"])
     if raw is not None:
         _check_tripods(t, raw, legs)
     if t.failed:
         return None
-    return GaitConfig(tripods=(tuple(raw[0]), tuple(raw[1])), period=period,  # type: ignore[arg-type, index]
-                      step_length=step / 1000, lift_height=lift / 1000,  # type: ignore[operator]
-                      samples=samples)  # type: ignore[arg-type]
+    return GaitConfig(tripods=(tuple(raw[0]), tuple(raw[1])), **values)
 
 
 def _check_tripods(t: Table, raw: Any, legs: tuple[str, ...] | None) -> None:
@@ -259,18 +285,8 @@ def _check_tripods(t: Table, raw: Any, legs: tuple[str, ...] | None) -> None:
 
 
 def _build(t: Table) -> BuildConfig | None:
-    values = {
-        "seeds": t.integer("seeds", lo=1, hi=100_000),
-        "nodes_per_tree": t.integer("nodes_per_tree", lo=1, hi=10_000_000),
-        "seed": t.integer("seed", lo=0, hi=2**31 - 1),
-        "range": t.number("range_rad", lo=0, lo_open=True),
-        "bounds_margin": t.number("bounds_margin_rad", lo=0),
-        "tip_resolution": t.number("tip_resolution_mm", lo=0, lo_open=True),
-    }
-    if t.failed:
-        return None
-    values["tip_resolution"] /= 1000  # type: ignore[operator]
-    return BuildConfig(**values)  # type: ignore[arg-type]
+    values = read_params(t, TABLE_PARAMS["build"])
+    return None if t.failed else BuildConfig(**values)
 
 
 def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> HexstabConfig:
@@ -296,9 +312,11 @@ def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> 
     runtime_table = top.table("runtime", default={})
     runtime = read_runtime(runtime_table) if runtime_table else None
     problems.raise_if_any()
+    if robot is None or runtime is None or any(v is None for v in parts.values()):
+        raise ConfigError("", data, "a valid config")  # unreachable: a problem was raised
     world = {name: data[name] for name in WORLD_TABLES if name in data}
-    return HexstabConfig(robot=robot, runtime=runtime, source=source, world=world,  # type: ignore[arg-type]
-                         **parts)
+    return HexstabConfig(robot=robot, runtime=runtime, source=source, world=world,
+                         **parts)  # type: ignore[arg-type]
 
 
 def load_config(path: str | Path) -> HexstabConfig:
