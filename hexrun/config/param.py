@@ -235,10 +235,28 @@ def params_of(cls: type) -> tuple[Param, ...]:
     return tuple(out)
 
 
-def declared(key: str, meaning: str, unit: Unit = NONE, *, field: str, default: Any = REQUIRED,
-             **kwargs: Any) -> Param:
-    """A parameter of a class that does not declare its own (its field named)."""
-    return Param(key, meaning, unit, field=field, default=default, **kwargs)
+def declared(key: str, meaning: str, unit: Unit = NONE, *, field: str, **kwargs: Any) -> Param:
+    """A parameter of a class that does not declare its own (its field named; the default is
+    filled in by :func:`params_for`)."""
+    return Param(key, meaning, unit, field=field, **kwargs)
+
+
+def params_for(cls: type, *params: Param) -> tuple[Param, ...]:
+    """``params`` (declared outside ``cls``) with their defaults taken from ``cls``'s fields.
+
+    Raises:
+        TypeError: a parameter names a field ``cls`` does not have.
+    """
+    found = {f.name: f for f in dataclasses.fields(cls)}
+    out = []
+    for p in params:
+        if p.field not in found:
+            raise TypeError(f"{cls.__name__} has no field '{p.field}' (key '{p.key}')")
+        f = found[p.field]
+        default = (f.default_factory() if f.default_factory is not dataclasses.MISSING
+                   else REQUIRED if f.default is dataclasses.MISSING else f.default)
+        out.append(dataclasses.replace(p, default=default))
+    return tuple(out)
 
 
 def keys_of(params: Iterable[Param]) -> tuple[str, ...]:
@@ -279,12 +297,11 @@ def check_params(prefix: str, obj: object, params: Sequence[Param]) -> None:
         ConfigError: for the first attribute out of bounds, named ``prefix.attribute``.
     """
     for p in params:
-        v = getattr(obj, p.field)
-        if p.kind not in (NUMBER, INTEGER) or v is None:
-            continue
-        key = f"{prefix}.{p.field}"
+        v, key = getattr(obj, p.field), f"{prefix}.{p.field}"
         if p.choices is not None and v not in p.choices:
             raise ConfigError(key, v, f"one of {', '.join(str(c) for c in p.choices)}")
+        if p.kind not in (NUMBER, INTEGER) or v is None:
+            continue
         if p.kind == INTEGER and not (isinstance(v, int) and not isinstance(v, bool)):
             raise ConfigError(key, v, "an integer")
         si = dataclasses.replace(

@@ -31,12 +31,14 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hexrun.artefact.cache import StableCache
-from hexrun.config import RuntimeConfig, check_fields
+from hexrun.config import RuntimeConfig
+from hexrun.config.param import STRING, check_params, param, params_of
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexrun.stabiliser import Decision, Kind, Stabiliser
 from hexsim.control.executor import ExecutorMode, GaitExecutor
 from hexsim.control.pid import LevellingPid, PidConfig
+from hexsim.units import US
 from hexsim.world.sensors import ImuSample, JointSample
 
 CONDITIONS = ("none", "orientation", "tips", "both", "pid", "both+pid")
@@ -60,30 +62,28 @@ COMPUTE_MODELS = ("work", "measured")
 
 @dataclass(frozen=True)
 class ComputeModel:
-    """How long the robot's computer takes for each stabiliser call.
+    """How long the robot's computer takes for each stabiliser call (``[experiment]``)."""
 
-    Attributes:
-        kind: "work" (costs below, deterministic) or "measured" (the call's wall time).
-        scale: every cost times this (1: this workstation; a robot computer's factor).
-        joint_call, imu_call: a joint or IMU call without planning [s].
-        attempt: a planning attempt's fixed cost [s]. per_state: its cost per state the
-            validity rule checked [s].
-    """
-
-    kind: str = "work"
-    scale: float = 1.0
-    joint_call: float = 500e-6
-    imu_call: float = 115e-6
-    attempt: float = 3.2e-3
-    per_state: float = 18e-6
+    kind: str = param("compute_model", "`work` (the costs below, deterministic) or `measured` "
+                      "(the call's wall time)", kind=STRING, choices=COMPUTE_MODELS,
+                      default="work")
+    scale: float = param("compute_scale", "every cost times this (1: this workstation; a "
+                         "robot computer's factor)", lo=0, default=1.0)
+    joint_call: float = param("joint_call_us", "a joint call without planning", US, lo=0,
+                              default=500e-6)
+    imu_call: float = param("imu_call_us", "an IMU call without planning", US, lo=0,
+                            default=115e-6)
+    attempt: float = param("attempt_us", "a planning attempt's fixed cost", US, lo=0,
+                           default=3.2e-3)
+    per_state: float = param("state_us", "a planning attempt's cost per state the validity "
+                             "rule checked", US, lo=0, default=18e-6)
 
     def __post_init__(self) -> None:
-        if self.kind not in COMPUTE_MODELS:
-            raise ConfigError("experiment.compute_model", self.kind,
-                              f"one of {', '.join(COMPUTE_MODELS)}")
-        check_fields("experiment", self, tuple(
-            (k, getattr(self, k) >= 0, "a value >= 0")
-            for k in ("scale", "joint_call", "imu_call", "attempt", "per_state")))
+        check_params("experiment", self, COMPUTE_PARAMS)
+
+
+COMPUTE_PARAMS = params_of(ComputeModel)
+"""The ``[experiment]`` keys of the compute-time model."""
 
 
 class Recovery(NamedTuple):

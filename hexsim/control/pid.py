@@ -33,43 +33,42 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexrun.config import check_fields
+from hexrun.config.param import check_params, param, params_of, si_unit
 from hexrun.errors import ConfigError, KinematicsError
 from hexrun.geometry import rotation_local_body
 from hexrun.model.kinematics import HexapodModel
+from hexsim.units import DEG, S
 
 
 @dataclass(frozen=True)
 class PidConfig:
-    """Gains and limits of the levelling PID (the same for roll and pitch).
+    """Gains and limits of the levelling PID (the same for roll and pitch; ``[baseline]``).
 
     Attributes:
-        kp: proportional gain [rad of posing per rad of tilt].
-        ki: integral gain [1/s].
-        kd: derivative gain [s].
-        limit: largest posing angle per axis [rad] (anti-windup clamp).
-        d_filter_s: time constant of the derivative's low-pass filter [s].
         bias: a constant (roll, pitch) posing offset added to the output [rad]: a tilt
             disturbance for step-response tuning (``bench/pid_tuning.py``); 0 otherwise.
     """
 
-    kp: float = 0.5
-    ki: float = 8.0
-    kd: float = 0.0
-    limit: float = math.radians(10.0)
-    d_filter_s: float = 0.05
+    kp: float = param("kp", "proportional gain [rad of posing per rad of tilt]", lo=0, hi=10,
+                      default=0.5)
+    ki: float = param("ki_per_s", "integral gain", si_unit("1/s"), lo=0, hi=100, default=8.0)
+    kd: float = param("kd_s", "derivative gain", S, lo=0, hi=1, default=0.0)
+    limit: float = param("limit_deg", "largest posing angle per axis (anti-windup clamp)",
+                         DEG, lo=0, lo_open=True, hi=30, default=math.radians(10.0))
+    d_filter_s: float = param("d_filter_s", "time constant of the derivative's low-pass "
+                              "filter", S, lo=0, hi=1, default=0.05)
     bias: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        bounds = (("kp", 0.0, 10.0), ("ki", 0.0, 100.0), ("kd", 0.0, 1.0),
-                  ("limit", 1e-6, math.radians(30.0)), ("d_filter_s", 0.0, 1.0))
-        check_fields("pid", self, tuple(
-            (k, lo <= getattr(self, k) <= hi, f"a value in [{lo:g}, {hi:g}]")
-            for k, lo, hi in bounds))
+        check_params("pid", self, PID_PARAMS)
         bias = tuple(float(v) for v in self.bias)
         if len(bias) != 2 or not all(math.isfinite(v) and abs(v) < 0.5 for v in bias):
             raise ConfigError("pid.bias", self.bias, "two angles of magnitude < 0.5 [rad]")
         object.__setattr__(self, "bias", bias)
+
+
+PID_PARAMS = params_of(PidConfig)
+"""The ``[baseline]`` keys."""
 
 
 class LevellingPid:

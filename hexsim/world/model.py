@@ -45,7 +45,7 @@ from hexsim.world.sim import (
     PLAY_SUFFIX,
     Sim,
 )
-from hexsim.world.terrain import add_terrain
+from hexsim.world.terrain import SLAB_EXTENT, SLAB_GEOM, Terrain, plate_geom_name
 
 _ROBOT_BIT, _GROUND_BIT = 1, 2  # contype/conaffinity bits
 _FOOT_PRIORITY, _PLATE_PRIORITY = 1, 2
@@ -205,3 +205,42 @@ def _add_servo(spec: mujoco.MjSpec, name: str, velocity: float, sim: SimConfig) 
     if lo < hi and joint.limited != mujoco.mjtLimited.mjLIMITED_FALSE:
         actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE  # a servo refuses goals
         actuator.ctrlrange = [lo, hi]  # beyond its joint limits
+
+
+def add_terrain(spec: mujoco.MjSpec, terrain: Terrain, *, plate_priority: int, contype: int,
+                conaffinity: int, friction: float) -> list[str]:
+    """Add the slab around a hole and the plates to the world body of ``spec``.
+
+    Args:
+        plate_priority: contact priority of the plates; must exceed the feet's.
+        contype, conaffinity: collision bits, as for the floor.
+        friction: sliding friction of the slab (the floor's) [-].
+
+    Returns:
+        The names of the slab geoms (ground, like the plane).
+    """
+    slab: list[str] = []
+    if terrain.hole is not None:
+        h = terrain.hole
+        (cx, cy), (sx, sy), e = h.centre, h.size, SLAB_EXTENT
+        # four boxes around the opening: behind and ahead (full width), left and right
+        boxes = ((cx - (e + sx / 2) / 2, cy, (e - sx / 2) / 2, e),
+                 (cx + (e + sx / 2) / 2, cy, (e - sx / 2) / 2, e),
+                 (cx, cy + (e + sy / 2) / 2, sx / 2, (e - sy / 2) / 2),
+                 (cx, cy - (e + sy / 2) / 2, sx / 2, (e - sy / 2) / 2))
+        for i, (x, y, hx, hy) in enumerate(boxes):
+            name = f"{SLAB_GEOM}_{i}"
+            spec.worldbody.add_geom(
+                name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, h.depth / 2],
+                pos=[x, y, h.depth / 2], friction=[friction, 0.02, 0.01], contype=contype,
+                conaffinity=conaffinity, rgba=[0.55, 0.5, 0.45, 1.0])
+            slab.append(name)
+    for i, plate in enumerate(terrain.plates):
+        half = [plate.size[0] / 2, plate.size[1] / 2, plate.thickness / 2]
+        spec.worldbody.add_geom(
+            name=plate_geom_name(i), type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
+            pos=[plate.centre[0], plate.centre[1], terrain.surface + plate.thickness / 2],
+            friction=[plate.friction, 0.005 * plate.friction, 0.0001 * plate.friction],
+            priority=plate_priority, contype=contype, conaffinity=conaffinity, condim=3,
+            rgba=[0.75, 0.78, 0.82, 1.0])
+    return slab

@@ -23,18 +23,21 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from hexrun.config import check_fields
+from hexrun.config.param import check_params, param, params_of, si_unit
 from hexrun.errors import SimulationError
 from hexrun.geometry import (
     quaternion_from_rotation_vector,
     quaternion_multiply,
     roll_pitch_from_quaternions,
 )
-from hexsim.world.sim import Sim
+from hexsim.units import DEG, HZ, S
+
+if TYPE_CHECKING:
+    from hexsim.world.sim import Sim
 
 
 @dataclass(frozen=True)
@@ -43,33 +46,32 @@ class SensorConfig:
     at generic rates; the robot's TOML gives its own, ``[sim]``).
 
     Attributes:
-        joint_rate: encoder reads and servo writes per second (the bus cycle) [Hz].
-        joint_resolution: encoder quantisation step [rad] (0: none).
-        joint_noise: standard deviation of the encoder noise before quantisation [rad].
-        imu_rate: IMU samples per second [Hz].
-        imu_noise: standard deviation of each axis of a small random rotation applied to the
-            true orientation [rad].
-        gyro_noise: standard deviation of the gyro noise per axis [rad/s].
-        imu_latency: delay between an IMU measurement and its arrival [s].
-        seed: seed of the noise generator.
+        seed: seed of the noise generator (set per trial, not by a key).
     """
 
-    joint_rate: float = 50.0
-    joint_resolution: float = 0.0
-    joint_noise: float = 0.0
-    imu_rate: float = 100.0
-    imu_noise: float = 0.0
-    gyro_noise: float = 0.0
-    imu_latency: float = 0.0
+    joint_rate: float = param("joint_rate_hz", "encoder reads and servo writes per second "
+                              "(the bus cycle)", HZ, lo=0, lo_open=True, default=50.0)
+    joint_resolution: float = param("joint_resolution_deg", "encoder quantisation step "
+                                    "(0: none)", DEG, lo=0, default=0.0)
+    joint_noise: float = param("joint_noise_deg", "standard deviation of the encoder noise "
+                               "before quantisation", DEG, lo=0, default=0.0)
+    imu_rate: float = param("imu_rate_hz", "IMU samples per second", HZ, lo=0, lo_open=True,
+                            default=100.0)
+    imu_noise: float = param(
+        "imu_noise_deg", "standard deviation of each axis of a small random rotation applied "
+        "to the true orientation", DEG, lo=0, default=0.0)
+    gyro_noise: float = param("gyro_noise_rad_s", "standard deviation of the gyro noise per "
+                              "axis", si_unit("rad/s"), lo=0, default=0.0)
+    imu_latency: float = param("imu_latency_s", "delay between an IMU measurement and its "
+                               "arrival", S, lo=0, default=0.0)
     seed: int = 0
 
     def __post_init__(self) -> None:
-        positive = ("joint_rate", "imu_rate")
-        non_negative = ("joint_resolution", "joint_noise", "imu_noise", "gyro_noise",
-                        "imu_latency")
-        check_fields("sensors", self, (
-            *((k, getattr(self, k) > 0, "a finite value > 0") for k in positive),
-            *((k, getattr(self, k) >= 0, "a finite value >= 0") for k in non_negative)))
+        check_params("sensors", self, SENSOR_PARAMS)
+
+
+SENSOR_PARAMS = params_of(SensorConfig)
+"""The ``[sim]`` keys of the sensor streams."""
 
 
 class JointSample(NamedTuple):

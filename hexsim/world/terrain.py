@@ -8,7 +8,8 @@ slab ``depth`` thick with a rectangular opening down to the plane. A slope tilts
 about the walking direction: the simulator's world stays aligned with the ground and gravity
 is turned instead, so the ground plane is the frame L of the paper and the IMU reads the
 orientation against gravity (:mod:`hexsim.world.sim`). Where things lie is the experiment's
-choice (:mod:`hexsim.experiment.scenario`).
+choice (:mod:`hexsim.experiment.scenario`). Plain data: the MuJoCo geoms are added by
+:mod:`hexsim.world.model`.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from hexrun.errors import ConfigError
@@ -26,7 +26,8 @@ PLATE_GEOM = "slip_plate"
 """Name of the (first) plate geom in the MuJoCo model; later ones get ``_1``, ``_2`` ..."""
 SLAB_GEOM = "slab"
 """Prefix of the slab geoms around a hole."""
-_SLAB_EXTENT = 20.0  # [m] half-size of the slab around a hole: beyond any walk
+SLAB_EXTENT = 20.0
+"""Half-size of the slab around a hole [m]: beyond any walk."""
 
 
 def plate_geom_name(i: int) -> str:
@@ -89,8 +90,8 @@ class Hole:
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre", _pair(self.centre, "hole.centre"))
         object.__setattr__(self, "size", _pair(self.size, "hole.size"))
-        if not all(0 < x < _SLAB_EXTENT for x in self.size):
-            raise ConfigError("hole.size", self.size, f"two edges in (0, {_SLAB_EXTENT}) [m]")
+        if not all(0 < x < SLAB_EXTENT for x in self.size):
+            raise ConfigError("hole.size", self.size, f"two edges in (0, {SLAB_EXTENT}) [m]")
         if not (math.isfinite(self.depth) and 0 < self.depth <= 0.5):
             raise ConfigError("hole.depth", self.depth, "a value in (0, 0.5] [m]")
 
@@ -150,42 +151,3 @@ def _inside(xy: np.ndarray, centre: tuple[float, float], size: tuple[float, floa
             ) -> np.ndarray:
     p = np.asarray(xy, dtype=float)
     return np.all(np.abs(p - np.asarray(centre)) <= np.asarray(size) / 2, axis=-1)
-
-
-def add_terrain(spec: mujoco.MjSpec, terrain: Terrain, *, plate_priority: int, contype: int,
-                conaffinity: int, friction: float) -> list[str]:
-    """Add the slab around a hole and the plates to the world body of ``spec``.
-
-    Args:
-        plate_priority: contact priority of the plates; must exceed the feet's.
-        contype, conaffinity: collision bits, as for the floor.
-        friction: sliding friction of the slab (the floor's) [-].
-
-    Returns:
-        The names of the slab geoms (ground, like the plane).
-    """
-    slab: list[str] = []
-    if terrain.hole is not None:
-        h = terrain.hole
-        (cx, cy), (sx, sy), e = h.centre, h.size, _SLAB_EXTENT
-        # four boxes around the opening: behind and ahead (full width), left and right
-        boxes = ((cx - (e + sx / 2) / 2, cy, (e - sx / 2) / 2, e),
-                 (cx + (e + sx / 2) / 2, cy, (e - sx / 2) / 2, e),
-                 (cx, cy + (e + sy / 2) / 2, sx / 2, (e - sy / 2) / 2),
-                 (cx, cy - (e + sy / 2) / 2, sx / 2, (e - sy / 2) / 2))
-        for i, (x, y, hx, hy) in enumerate(boxes):
-            name = f"{SLAB_GEOM}_{i}"
-            spec.worldbody.add_geom(
-                name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, h.depth / 2],
-                pos=[x, y, h.depth / 2], friction=[friction, 0.02, 0.01], contype=contype,
-                conaffinity=conaffinity, rgba=[0.55, 0.5, 0.45, 1.0])
-            slab.append(name)
-    for i, plate in enumerate(terrain.plates):
-        half = [plate.size[0] / 2, plate.size[1] / 2, plate.thickness / 2]
-        spec.worldbody.add_geom(
-            name=plate_geom_name(i), type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
-            pos=[plate.centre[0], plate.centre[1], terrain.surface + plate.thickness / 2],
-            friction=[plate.friction, 0.005 * plate.friction, 0.0001 * plate.friction],
-            priority=plate_priority, contype=contype, conaffinity=conaffinity, condim=3,
-            rgba=[0.75, 0.78, 0.82, 1.0])
-    return slab
