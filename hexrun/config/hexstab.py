@@ -301,22 +301,21 @@ def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> 
     top = Table(data, "", problems)
     tables = {name: top.table(name) for name in REQUIRED_TABLES}
     robot = _robot(tables["robot"], base_dir) if tables["robot"] else None
-    parts = {
-        "stance": _stance(tables["stance"], robot and robot.joints_per_leg,
-                          robot and robot.legs)
-        if tables["stance"] else None,
-        "constraints": _constraints(tables["constraints"]) if tables["constraints"] else None,
-        "gait": _gait(tables["gait"], robot and robot.legs) if tables["gait"] else None,
-        "build": _build(tables["build"]) if tables["build"] else None,
-    }
+    t = tables
+    stance = (_stance(t["stance"], robot and robot.joints_per_leg, robot and robot.legs)
+              if t["stance"] else None)
+    constraints = _constraints(t["constraints"]) if t["constraints"] else None
+    gait = _gait(t["gait"], robot and robot.legs) if t["gait"] else None
+    build = _build(t["build"]) if t["build"] else None
     runtime_table = top.table("runtime", default={})
     runtime = read_runtime(runtime_table) if runtime_table else None
     problems.raise_if_any()
-    if robot is None or runtime is None or any(v is None for v in parts.values()):
-        raise ConfigError("", data, "a valid config")  # unreachable: a problem was raised
+    if (robot is None or stance is None or constraints is None or gait is None or build is None
+            or runtime is None):  # unreachable: their problems were raised above
+        raise ConfigError("", None, "every table valid")
     world = {name: data[name] for name in WORLD_TABLES if name in data}
-    return HexstabConfig(robot=robot, runtime=runtime, source=source, world=world,
-                         **parts)  # type: ignore[arg-type]
+    return HexstabConfig(robot=robot, stance=stance, constraints=constraints, gait=gait,
+                         build=build, runtime=runtime, source=source, world=world)
 
 
 def load_config(path: str | Path) -> HexstabConfig:

@@ -1,6 +1,8 @@
-"""Reading TOML tables against a schema, collecting every problem before reporting.
+"""Reading TOML tables, collecting every problem before reporting.
 
-:class:`Table` hands out typed, range-checked values; a bad or missing value is recorded
+:class:`Table` is a table being read: its declared keys are read by
+:func:`hexrun.config.param.read_params`, the few keys its own code reads (a path, a pattern,
+a list whose length another key gives) by its getters; a bad or missing value is recorded
 (and ``None`` returned) so that reading goes on and all problems are reported at once by
 :meth:`Problems.raise_if_any`. :func:`unknown_keys` checks the data against the schema
 (table -> keys) and names the closest known key of each unknown one.
@@ -96,24 +98,6 @@ class Table:
         return sub
 
     @_collected
-    def number(self, name: str, *, lo: float | None = None, hi: float | None = None,
-               lo_open: bool = False, default: float | None = None) -> float:
-        v = self._raw(name, default)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise ConfigError(self.key(name), v, "a finite number")
-        check_range(self.key(name), float(v), lo, hi, lo_open)
-        return float(v)
-
-    @_collected
-    def integer(self, name: str, *, lo: int, hi: int | None = None,
-                default: int | None = None) -> int:
-        v = self._raw(name, default)
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise ConfigError(self.key(name), v, "an integer")
-        check_range(self.key(name), v, lo, hi, False)
-        return v
-
-    @_collected
     def string(self, name: str, choices: tuple[str, ...] | None = None,
                default: str | None = None) -> str:
         v = self._raw(name, default)
@@ -124,8 +108,7 @@ class Table:
         return v
 
     @_collected
-    def numbers(self, name: str, n: int | None, *, positive: bool = False
-                ) -> tuple[float, ...]:
+    def numbers(self, name: str, n: int | None) -> tuple[float, ...]:
         """A list of ``n`` finite numbers (any length when ``n`` is None)."""
         v = self._raw(name)
         ok = isinstance(v, list) and (n is None or len(v) == n) and all(
@@ -133,34 +116,7 @@ class Table:
             for x in v)
         if not ok:
             raise ConfigError(self.key(name), v, f"a list of {n or 'some'} finite numbers")
-        if positive and any(x <= 0 for x in v):
-            raise ConfigError(self.key(name), v, "every entry > 0")
         return tuple(float(x) for x in v)
-
-    @_collected
-    def boolean(self, name: str, default: bool) -> bool:
-        v = self.data.get(name, default)
-        if not isinstance(v, bool):
-            raise ConfigError(self.key(name), v, "true or false")
-        return v
-
-    @_collected
-    def names(self, name: str) -> tuple[str, ...]:
-        v = self._raw(name)
-        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
-            raise ConfigError(self.key(name), v, "a non-empty list of names")
-        if len(set(v)) != len(v):
-            raise ConfigError(self.key(name), v, "names without repeats")
-        return tuple(v)
-
-
-def check_range(key: str, v: float, lo: float | None, hi: float | None, lo_open: bool) -> None:
-    """Raise ConfigError unless lo <= v (or lo < v) and v <= hi."""
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ConfigError(key, v, f"a value {'>' if lo_open else '>='} {lo}")
-    if hi is not None and v > hi:
-        raise ConfigError(key, v, f"a value <= {hi}")
-
 
 def unknown_keys(data: Mapping[str, Any], schema: Mapping[str, tuple[str, ...]],
                  tables: tuple[str, ...] | None = None,
