@@ -46,3 +46,30 @@ def test_every_row_has_a_unit_default_bounds_and_meaning() -> None:
 if __name__ == "__main__":
     PAGE.write_text(with_tables(PAGE.read_text(encoding="utf-8"), generated_tables()),
                     encoding="utf-8")
+
+
+def test_runtime_md_states_the_declared_defaults() -> None:
+    """docs/runtime.md's "how to choose" table names declared ``[runtime]`` keys with their
+    declared defaults (it explains them; docs/config.md lists them all)."""
+    from hexrun.config import RUNTIME_PARAMS
+    from hexrun.config.docs import default_text
+
+    declared = {p.key: default_text(p) for p in RUNTIME_PARAMS}
+    page = (PAGE.parent / "runtime.md").read_text(encoding="utf-8")
+    section = page.split("## Parameters (`[runtime]` in the config)", 1)[1].split("\n## ", 1)[0]
+    seen = set()
+    for row in section.splitlines()[4:]:
+        if not row.startswith("| `"):
+            continue
+        keys_cell, default_cell = (c.strip() for c in row.split("|")[1:3])
+        keys = [k.strip(" `") for k in keys_cell.split(",")]
+        defaults = [d.strip(" `").removesuffix(" s") for d in default_cell.split(",")]
+        assert len(keys) == len(defaults), row
+        for key, shown in zip(keys, defaults, strict=True):
+            assert key in declared, key
+            try:
+                assert float(shown) == float(declared[key]), key
+            except ValueError:
+                assert shown == declared[key], key
+            seen.add(key)
+    assert len(seen) > 20  # the table was found and read
