@@ -182,11 +182,11 @@ class Param:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ConfigError(key, v, "an integer")
             self._choose(key, v)
-            self._check(key, v, v, "an integer")
+            self._check(key, v, "an integer")
             return v
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise ConfigError(key, v, f"a finite number{self._unit()}")
-        self._check(key, v, v, "a value")
+        self._check(key, v, "a value")
         return self.unit.convert(float(v))
 
     def numbers(self, key: str, v: Any, n: int | None) -> tuple[float, ...]:
@@ -208,11 +208,11 @@ class Param:
         if self.choices is not None and v not in self.choices:
             raise ConfigError(key, v, f"one of {', '.join(str(c) for c in self.choices)}")
 
-    def _check(self, key: str, v: Any, shown: Any, what: str) -> None:
+    def _check(self, key: str, v: Any, what: str) -> None:
         if not self.in_bounds(v):
-            raise ConfigError(key, shown, f"{what} {self._range()}{self._unit()}")
+            raise ConfigError(key, v, f"{what} {self._range()}{self._unit()}")
         if self.rule is not None and not self.rule[0](v):
-            raise ConfigError(key, shown, self.rule[1])
+            raise ConfigError(key, v, self.rule[1])
 
 
 def param(key: str, meaning: str, unit: Unit = NONE, *, default: Any = REQUIRED,
