@@ -218,17 +218,6 @@ def test_checking_a_config_imports_no_mujoco() -> None:
     assert out.stdout.strip() == "False"
 
 
-def _experiment_package_imports_mujoco() -> bool:
-    code = "import sys, hexsim.experiment.scenario; print('mujoco' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    return out.stdout.strip() == "True"
-
-
-@pytest.mark.xfail(_experiment_package_imports_mujoco(), strict=True,
-                   reason="hexsim/experiment/__init__.py imports the runner and the renderer "
-                   "(MuJoCo) eagerly: its lazy loading belongs to the hexsim.experiment "
-                   "reorganisation")
 def test_world_from_config_imports_no_mujoco() -> None:
     code = ("import sys\n"
             "from hexrun.config import load_config\n"

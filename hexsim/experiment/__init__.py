@@ -2,29 +2,35 @@
 event lies, which legs are where), ``run`` (one episode, what a run returns, the protocols in
 parallel processes), ``analysis`` (the metrics, the paper's numbers) and ``report`` (summary,
 tables, figures, the output folder, frame strips); :mod:`.pipeline` is the whole experiment
-behind ``hexcache experiment`` and :mod:`.settings` reads the world from the config."""
+behind ``hexcache experiment`` and :mod:`.settings` reads the world from the config. The
+names below load their module on first use, so that reading a config (``.settings``) imports
+no MuJoCo."""
 
-from hexsim.experiment.pipeline import run_experiment as run_experiment
-from hexsim.experiment.pipeline import run_library as run_library
-from hexsim.experiment.pipeline import run_randomised_experiment as run_randomised_experiment
-from hexsim.experiment.report.files import load_result as load_result
-from hexsim.experiment.report.files import write_report as write_report
-from hexsim.experiment.run.protocol import ExperimentResult as ExperimentResult
-from hexsim.experiment.run.protocol import Outcome as Outcome
-from hexsim.experiment.run.protocol import Protocol as Protocol
-from hexsim.experiment.run.protocol import make_setup as make_setup
-from hexsim.experiment.run.protocol import run_protocol as run_protocol
-from hexsim.experiment.run.protocol import setup_for as setup_for
-from hexsim.experiment.run.randomised import Randomised as Randomised
-from hexsim.experiment.run.runner import Episode as Episode
-from hexsim.experiment.run.runner import Setup as Setup
-from hexsim.experiment.run.runner import measure_footholds as measure_footholds
-from hexsim.experiment.run.runner import run_episode as run_episode
-from hexsim.experiment.scenario.event import KINDS as KINDS
-from hexsim.experiment.scenario.event import Scenario as Scenario
-from hexsim.experiment.scenario.event import Timing as Timing
-from hexsim.experiment.scenario.legs import leg_positions as leg_positions
-from hexsim.experiment.scenario.legs import quick_legs as quick_legs
-from hexsim.experiment.scenario.trial import Trial as Trial
-from hexsim.experiment.settings import World as World
-from hexsim.experiment.settings import world_from_config as world_from_config
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_HOME = {
+    "run_experiment": "pipeline", "run_library": "pipeline",
+    "run_randomised_experiment": "pipeline",
+    "load_result": "report.files", "write_report": "report.files",
+    "ExperimentResult": "run.protocol", "Outcome": "run.protocol", "Protocol": "run.protocol",
+    "make_setup": "run.protocol", "run_protocol": "run.protocol", "setup_for": "run.protocol",
+    "Randomised": "run.randomised",
+    "Episode": "run.runner", "Setup": "run.runner", "measure_footholds": "run.runner",
+    "run_episode": "run.runner",
+    "KINDS": "scenario.event", "Scenario": "scenario.event", "Timing": "scenario.event",
+    "leg_positions": "scenario.legs", "quick_legs": "scenario.legs",
+    "Trial": "scenario.trial",
+    "World": "settings", "world_from_config": "settings",
+}
+__all__ = sorted(_HOME)
+
+def __getattr__(name: str) -> Any:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module 'hexsim.experiment' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"hexsim.experiment.{home}"), name)
+    globals()[name] = value
+    return value

@@ -6,7 +6,7 @@ every other key, with hexrun's one reader of declared keys (units in the key nam
 the key's unit, every problem found before any is reported, unknown keys named with the
 closest known one) and turns them into the simulator's settings. Every key is optional: an
 unset value is a generic default, and a scenario's unset sizes are derived from the robot
-(:mod:`hexsim.experiment.placement`). The keys are declared with the settings they set
+(:mod:`hexsim.experiment.scenario.placement`). The keys are declared with the settings they set
 (:class:`~hexsim.world.config.SimConfig`, :class:`~hexsim.world.sensors.SensorConfig`,
 :class:`~hexsim.control.controller.ComputeModel`, :class:`~hexsim.control.pid.PidConfig`)
 or here (the experiment's :class:`~hexsim.experiment.scenario.Timing` and
