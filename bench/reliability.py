@@ -49,6 +49,7 @@ import typer
 from _common import ARTEFACT, CONFIG, OUT, OutOption, bench_app, machine, write_json
 
 import hexsim.synthetic.artefact_fuzz as fz
+import hexsim.synthetic.long_walk as lw
 import hexsim.synthetic.sensor_streams as ss
 from hexsim.synthetic.draw import RngDraw
 
@@ -297,7 +298,7 @@ def long_run(seconds: float, artefact: Path, *, seed: int = 0) -> dict[str, Any]
 def _long_run_worker(seconds: float, artefact: Path, seed: int) -> None:
     from hexrun.artefact.reader import load
 
-    result = ss.long_walk(load(artefact), seconds, seed=seed)
+    result = lw.long_walk(load(artefact), seconds, seed=seed)
     print(json.dumps(result))
 
 

@@ -278,7 +278,7 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
 # --------------------------------------------------------------------------- long walk
 _LONG_WALK = textwrap.dedent("""
     import json, sys
-    from hexsim.synthetic import sensor_streams as ss
+    from hexsim.synthetic import long_walk as lw
     import hexrun.recovery.ompl_planner as op
     from hexrun.artefact.reader import load
     from hexrun.config import RuntimeConfig
@@ -291,7 +291,7 @@ _LONG_WALK = textwrap.dedent("""
     # bench/reliability.py's long-run worker with a planning cap that never fires, so that
     # every recovery is the same however loaded the machine
     config = RuntimeConfig(seed=0, plan_budget=float(sys.argv[3]))
-    r = ss.long_walk(load(sys.argv[2]), float(sys.argv[1]), config=config, seed=0)
+    r = lw.long_walk(load(sys.argv[2]), float(sys.argv[1]), config=config, seed=0)
     r["attempts"], r["capped"] = len(capped), sum(capped)
     print(json.dumps(r))
 """)
