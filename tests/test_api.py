@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import os
 import re
 import subprocess
 import sys
@@ -78,3 +79,16 @@ def test_the_core_dependencies_are_what_hexrun_imports() -> None:
     names = {re.split(r"[<>=!~\[ ;]", d, maxsplit=1)[0].lower()
              for d in meta["project"]["dependencies"]}
     assert names == CORE
+
+
+def test_the_console_script_names_the_extra_when_typer_is_missing() -> None:
+    """On a robot computer with hexrun alone (no typer): one line, exit 1, no traceback."""
+    code = ("import sys; sys.modules['typer'] = None\n"
+            "from hexcache.entry import main\nmain()\n")
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
+                          text=True, check=False, env={**os.environ, "PYTHONPATH": str(root)})
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines() == [
+        'hexcache: the command line needs typer, which is not installed: pip install '
+        '"hexstab[cli]"'], done.stderr
