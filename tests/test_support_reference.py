@@ -4,7 +4,7 @@ SupportPredictor (vectorised numpy) and hexcache's compiled kernel (numba) again
 per-configuration loop: exactly for what is discrete (which facets, which tips touch, which
 facet is primary, supported or not), to 1e-12 m or rad for the floats. Configurations: the
 default robot near its stance and anywhere in its joint box, generated robots of 3 to 8 legs
-(tests/robots.py), clouds of random tips, and hand-made degenerate stances (collinear and
+(hexsim/synthetic/robots.py), clouds of random tips, and hand-made degenerate stances (collinear and
 coincident tips, the CoM on an edge or above a vertex, four or more coplanar tips).
 """
 
@@ -51,7 +51,7 @@ def robot_sample(model: HexapodModel, q0: np.ndarray, n: int, seed: int
 
 
 def generated_robot(n_legs: int) -> tuple[HexapodModel, np.ndarray]:
-    """A radially symmetric robot of n_legs legs (tests/robots.py) and its standing q."""
+    """A radially symmetric robot of n_legs legs (hexsim/synthetic/robots.py) and its standing q."""
     spec = HexapodSpec(name=f"legs{n_legs}", legs=tuple(f"leg{i}" for i in range(n_legs)),
                        mount_step_deg=360.0 / n_legs)
     feet = [spec.foot_frame.replace("{leg}", leg) for leg in spec.legs]

@@ -147,7 +147,7 @@ class HexapodSpec:
         body = (2.2 * self.hip_radius, 1.6 * self.hip_radius, 0.04)
         ixx, iyy, izz = _box_inertia(self.body_mass, body)
         lines = ['<?xml version="1.0"?>',
-                 f"<!-- Generated test hexapod '{self.name}' (tests/robots.py). -->",
+                 f"<!-- Generated test hexapod '{self.name}' (hexsim/synthetic/robots.py). -->",
                  f'<robot name="{self.name}">',
                  f'  <link name="{self.base_link}">',
                  f'    <inertial><origin xyz="0 0 0"/><mass value="{self.body_mass:.6g}"/>'
@@ -251,7 +251,7 @@ class HexapodSpec:
                                       "path_tip_step_mm": round(d.path_tip_step * mm * k, 2)})
         for name, values in self.extra_toml.items():
             tables.setdefault(name, {}).update(values)
-        out = [f"# Generated test hexapod '{self.name}' (tests/robots.py)."]
+        out = [f"# Generated test hexapod '{self.name}' (hexsim/synthetic/robots.py)."]
         for name, values in tables.items():
             out += ["", f"[{name}]"] + [f"{key} = {_toml_value(v)}" for key, v in values.items()]
         return "\n".join(out) + "\n"
