@@ -120,6 +120,21 @@ def test_a_sliding_supporting_foot_is_reported_and_blamed(cache: StableCache) ->
     assert v.speed[leg] <= speed * 1.01
 
 
+def test_resets_leave_the_contact_schedule_as_the_cycle_made_it(cache: StableCache) -> None:
+    """A reset (every joint sample of a recovery, every resume) forgets the pairs, never the
+    cycle's contact schedule: a tracker walked and reset at every sample of a cycle still
+    judges the supporting feet at each of them, and catches a slide as a fresh one does."""
+    tr = tracker(cache)
+    schedule = tr.schedule.supporting.copy()
+    n = len(cache.cycle_q)
+    dt = cycle_sample_dt(cache.cycle_time, cache.cycle_period)
+    for k in range(2 * n):
+        tr.update(k * dt, cache.cycle_q[k % n])
+        tr.reset(k % n, k * dt)
+    assert np.array_equal(tr.schedule.supporting, schedule)
+    assert not tr.schedule.supporting.flags.writeable
+
+
 def test_an_unarmed_tracker_reports_nothing_and_reset_disarms(cache: StableCache) -> None:
     tr = tracker(cache)
     far = moved(cache, 0, np.array([0.0, 0.06, 0.0]), [0])

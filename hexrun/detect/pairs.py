@@ -62,8 +62,7 @@ class PairMonitor:
         self._since[:] = 0
         self._judged[:] = False
         self._started = False
-        # the array last given as ``down`` to update() (it may be the contact schedule's row)
-        self._was_down[:] = False
+        self._was_down[:] = False  # its own buffer: ``down`` may be the schedule's row
 
     def update(self, t: float, tips: np.ndarray, down: np.ndarray, cycle_tips: np.ndarray,
                locked: bool) -> PairStep:
@@ -78,7 +77,7 @@ class PairMonitor:
         put_down = down > self._was_down
         if put_down.any():
             self._touchdown_error[put_down] = (tips - cycle_tips)[put_down]
-        self._was_down = down
+        np.copyto(self._was_down, down)  # a copy: reset() must not write into ``down``
         since = self._since
         new = np.logical_and(both, since == 0)
         if new.any():

@@ -58,6 +58,7 @@ class ContactSchedule:
         for i in range(n):
             sup[i] = self.without_surplus(i, sup[i])
         self.supporting = sup
+        self.supporting.setflags(write=False)  # the cycle's, for every run: nobody writes it
         self.landing = self._landing(model.n_legs, sup)
         lift = float(np.ptp(z, axis=0).max()) if len(z) else 0.0
         self.land_tol = max(LAND * lift, 2 * contact_tol)  # [m]
