@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from _common import OUT, OutOption, bench_app, write_json
+from _common import OUT, OutOption, bench_app, machine, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = ROOT / "bench" / "mutation_targets.toml"
@@ -178,8 +178,10 @@ def main(out: OutOption = OUT,
                   f"{r['equivalent']:3d}  score {score}  ({r['seconds']:.0f} s)", flush=True)
     caught = sum(r["killed"] + r["crashed"] for r in report.values())
     judged = caught + sum(r["survived"] for r in report.values())
-    path = write_json(out, "mutation.json", {"sample": sample, "seed": seed,
-                                             "modules": report})
+    path = write_json(out, "mutation.json", {
+        "machine": machine(), "sample": sample, "seed": seed,
+        "summary": {"caught": caught, "judged": judged, "target_score": 0.85},
+        "modules": report})
     print(f"all: {caught} of {judged} non-equivalent mutants caught "
           f"({100 * caught / max(judged, 1):.1f} %) -> {path}")
 
