@@ -102,7 +102,10 @@ def test_a_failing_attempt_is_counted_once_whatever_step_failed(
     d2 = stab.on_imu(t + 0.01, LEVEL)
     assert (d1.kind, d1.reason) == (Kind.HOLD, "attempt 1: error")
     assert (d2.kind, d2.reason) == (Kind.HOLD, "attempt 2: error")
-    assert [d1.attempt.planning_calls, d2.attempt.planning_calls] == [1, 2]  # type: ignore[union-attr]
+    for d, calls in ((d1, 1), (d2, 2)):  # no plan: no states checked, no iterations
+        assert d.attempt is not None
+        assert (d.attempt.status, d.attempt.planning_calls) == ("error", calls)
+        assert (d.attempt.states_checked, d.attempt.iterations, d.attempt.capped) == (0, 0, False)
     events = stab.log.of("attempt")
     assert [(e["attempt"], e["status"]) for e in events] == [(1, "error"), (2, "error")]
     assert "injected: no problem" in events[0]["message"]
@@ -122,4 +125,19 @@ def test_an_empty_neighbourhood_is_said_once_per_detection(cache: StableCache) -
     assert all(d.kind is Kind.HOLD and d.reason == reason for d in decisions)
     (event,) = stab.log.of("no_candidate")
     assert event["message"] == reason
+    stab.close()
+
+
+@pytest.mark.parametrize("stiffness", [0.0, 0.5, 3.0])
+def test_compliant_servos_get_a_command_apart_from_the_path(cache: StableCache,
+                                                            stiffness: float) -> None:
+    """With a servo stiffness the decision carries what to command (the path less the
+    predicted sag); without one, only the path to measure."""
+    stab = Stabiliser(cache, RuntimeConfig(plan_budget=30.0, servo_stiffness=stiffness))
+    _, d = _until_a_plan(stab, cache, _walk(stab, cache, 1.0))
+    if stiffness == 0.0:
+        assert d.command is None
+    else:
+        assert d.command is not None and d.command.shape == d.path.shape
+        assert not np.array_equal(d.command, d.path)
     stab.close()
