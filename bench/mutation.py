@@ -68,12 +68,27 @@ def _line(path: Path, row: int) -> str:
     return path.read_text(encoding="utf-8").splitlines()[row - 1].strip()
 
 
-def _equivalent(target: dict, path: Path, mutation: dict) -> str | None:
-    """Why this mutant is equivalent, if the targets file says it is."""
+def _mutant_line(diff: str | None) -> str:
+    """The mutated line of a cosmic-ray diff, stripped ("" if there is none)."""
+    for line in (diff or "").splitlines():
+        if line.startswith("+") and not line.startswith("+++"):
+            return line[1:].strip()
+    return ""
+
+
+def _same(a: str, b: str) -> bool:
+    """Two source lines alike but for spaces (cosmic-ray's unparser spaces them its way)."""
+    return "".join(a.split()) == "".join(b.split())
+
+
+def _equivalent(target: dict, path: Path, mutation: dict, mutant: str) -> str | None:
+    """Why this mutant is equivalent, if the targets file says it is: an entry names the
+    operator and the line as written, and may name the mutated line (``mutant``) when only
+    one of the operator's mutations of that line is equivalent."""
     text = _line(path, mutation["start_pos"][0])
     for eq in target.get("equivalent", []):
         if eq["operator"] == mutation["operator_name"].removeprefix("core/") and \
-                eq["line"] == text:
+                eq["line"] == text and ("mutant" not in eq or _same(eq["mutant"], mutant)):
             return eq["why"]
     return None
 
@@ -121,11 +136,12 @@ def run_module(name: str, target: dict, work: Path, sample: int | None, seed: in
         if worker == "skipped":
             continue
         m = item["mutations"][0]
+        mutant = _mutant_line((result or {}).get("diff"))
         entry = {"where": f"{target['module']}:{m['start_pos'][0]}",
                  "operator": m["operator_name"].removeprefix("core/"),
                  "line": _line(ROOT / target["module"], m["start_pos"][0]),
-                 "function": m.get("definition_name")}
-        why = _equivalent(target, ROOT / target["module"], m)
+                 "mutant": mutant, "function": m.get("definition_name")}
+        why = _equivalent(target, ROOT / target["module"], m, mutant)
         outcome = (result or {}).get("test_outcome")
         if why is not None:
             counts["equivalent"] += 1
