@@ -9,7 +9,18 @@ from __future__ import annotations
 
 from typing import Any
 
-from hexrun.config import RUNTIME_KEYS, RuntimeConfig, runtime_from_dict
+from hexrun.artefact.reader import load
+from hexrun.config import RUNTIME_KEYS, RuntimeConfig, load_runtime_config, runtime_from_dict
+from hexrun.errors import HexstabError
+from hexrun.events import EventLog
+from hexrun.ros.feed import StabiliserFeed
+from hexrun.ros.messages import (
+    JointStateAdapter,
+    decision_status,
+    imu_orientation,
+    joint_trajectory,
+)
+from hexrun.stabiliser import Kind, Stabiliser
 
 NODE_PARAMETERS = {"artefact": "", "config": "", "joint_topic": "/joint_states",
                    "imu_topic": "/imu/data", "imu_frame": "flu", "allow_extra_joints": False,
@@ -69,6 +80,20 @@ def rclpy_types() -> Any:  # pragma: no cover - needs ROS 2
     return MessageTypes(classes, byte_as_bytes=True, store="rclpy")
 
 
+def _parameters(node: Any) -> tuple[dict[str, Any], RuntimeConfig]:  # pragma: no cover
+    """Declare and read the node's own parameters, then the runtime's (their defaults from
+    the ``config`` TOML when given): the node's values and the validated runtime config."""
+    for name, default in NODE_PARAMETERS.items():
+        node.declare_parameter(name, default)
+    p = {n: node.get_parameter(n).value for n in NODE_PARAMETERS}
+    defaults = load_runtime_config(p["config"]) if p["config"] else None
+    for key, value in runtime_parameters(defaults).items():
+        node.declare_parameter(key, value)
+    runtime = runtime_from_parameters(
+        {key: node.get_parameter(key).value for key, _ in RUNTIME_KEYS.values()})
+    return p, runtime
+
+
 def _make_node() -> Any:  # pragma: no cover - needs ROS 2
     from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.node import Node
@@ -76,32 +101,13 @@ def _make_node() -> Any:  # pragma: no cover - needs ROS 2
     from sensor_msgs.msg import Imu, JointState
     from trajectory_msgs.msg import JointTrajectory
 
-    from hexrun.artefact.reader import load
-    from hexrun.config import load_runtime_config
-    from hexrun.errors import HexstabError
-    from hexrun.events import EventLog
-    from hexrun.ros.feed import StabiliserFeed
-    from hexrun.ros.messages import (
-        JointStateAdapter,
-        decision_status,
-        imu_orientation,
-        joint_trajectory,
-    )
-    from hexrun.stabiliser import Kind, Stabiliser
 
     class StabiliserNode(Node):  # type: ignore[misc]
         """Subscribes JointState and Imu, publishes ~/joint_trajectory and ~/status."""
 
         def __init__(self) -> None:
             super().__init__("hexstab")
-            for name, default in NODE_PARAMETERS.items():
-                self.declare_parameter(name, default)
-            p = {n: self.get_parameter(n).value for n in NODE_PARAMETERS}
-            defaults = load_runtime_config(p["config"]) if p["config"] else None
-            for key, value in runtime_parameters(defaults).items():
-                self.declare_parameter(key, value)
-            runtime = runtime_from_parameters(
-                {key: self.get_parameter(key).value for key, _ in RUNTIME_KEYS.values()})
+            p, runtime = _parameters(self)
             self.cache = load(p["artefact"])
             self.types = rclpy_types()
             self.stab = Stabiliser(self.cache, runtime,
