@@ -220,6 +220,17 @@ def _long_run(d: dict[str, Any]) -> Figure:
                   and r["stable_list_max"] <= r["stable_list_bound"])
 
 
+def _mutation(d: dict[str, Any]) -> Figure:
+    s = d["summary"]
+    score = s["caught"] / s["judged"]
+    worst = min(d["modules"].items(), key=lambda kv: kv[1]["score"] if kv[1]["score"]
+                is not None else 1.0)
+    sample = f"a sample of {d['sample']} a module" if d["sample"] else "every mutant"
+    return Figure(f"{s['caught']} of {s['judged']} caught ({100 * score:.0f} %; {sample}, "
+                  f"{len(d['modules'])} modules; lowest {worst[0]} "
+                  f"{100 * (worst[1]['score'] or 0):.0f} %)", score >= s["target_score"])
+
+
 ROWS = (
     Row("M_stable membership, orientation predicted, batched", "constraints.py",
         "constraints.json", "≥ 100,000 configs/s", _constraints_batched),
@@ -265,6 +276,9 @@ ROWS = (
         "no violation of the spec", _ticks),
     Row("a long walk with a slip every ~20 s", "reliability.py --long-run",
         "reliability.json", "every slip recovered, memory flat, no leak", _long_run),
+    Row("plausible one-line mutants of the runtime's detection, list, recovery, "
+        "compatibility and ground modules caught by the tests", "mutation.py",
+        "mutation.json", "≥ 85 % of the non-equivalent", _mutation),
 )
 
 HEADER = """# Measured targets

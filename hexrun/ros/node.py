@@ -101,7 +101,6 @@ def _make_node() -> Any:  # pragma: no cover - needs ROS 2
     from sensor_msgs.msg import Imu, JointState
     from trajectory_msgs.msg import JointTrajectory
 
-
     class StabiliserNode(Node):  # type: ignore[misc]
         """Subscribes JointState and Imu, publishes ~/joint_trajectory and ~/status."""
 
