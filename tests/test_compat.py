@@ -55,6 +55,7 @@ def test_the_explicit_override_drops_the_points_outside(tips_cache: StableCache)
                                                 on_constraint_mismatch="use_artefact"))
     assert len(stab.points) == tips_cache.n_points - int(outside.sum())
     assert stab.cmap.in_stable(stab.points).all()
+    assert not stab.points.flags.writeable  # like the artefact's own arrays
     assert any("mode 'tips'" in n for n in stab.notes)
     assert any(f"{int(outside.sum())} of the {tips_cache.n_points} points" in n
                for n in stab.notes)

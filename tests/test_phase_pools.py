@@ -128,7 +128,9 @@ def test_a_pool_at_the_leaf_limit_is_whole(cache: StableCache) -> None:
     whole = PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, most)
     assert whole.exact and whole.subsampled == 0
     cut = PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, most - 1)
-    assert not cut.exact and cut.subsampled >= 1
+    whole_counts = whole.leaf_counts()
+    assert not cut.exact and cut.subsampled == int((whole_counts > most - 1).sum()) >= 1
+    assert np.array_equal(cut.leaf_counts(), np.minimum(whole_counts, most - 1))
 
 
 def test_a_covering_hint_answers_from_its_own_pool(cache: StableCache) -> None:
