@@ -1,0 +1,148 @@
+"""The gait phase estimate (:class:`hexrun.detect.phase.PhaseEstimator`) on small cycles
+written here: a ring in joint space (the nearest sample is the one at the nearest angle) and
+a loop that laps the same joints twice at two heights (the windowed search must keep to its
+window). Without a pace the estimate follows the joints; with one it acquires over the whole
+cycle, then runs on at the pace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hexrun.cycle.search import WINDOW
+from hexrun.detect.phase import AGREE, PhaseEstimator, PhaseState
+
+N = 120  # cycle samples (more than a window's 2 WINDOW + 1)
+DT = 0.03  # [s] between cycle samples at the gait's pace
+
+
+def ring(n: int = N) -> np.ndarray:
+    """(n, 2) a cycle on a circle [rad]: sample i at angle 2 pi i / n."""
+    a = 2 * np.pi * np.arange(n) / n
+    return np.column_stack([np.cos(a), np.sin(a)])
+
+
+def two_laps(n: int = N) -> np.ndarray:
+    """(n, 3) a cycle that laps the same circle twice, the second lap 0.04 rad off in the
+    third joint near samples n/4 and 3n/4: sample i + n/2 is close to sample i (closer
+    than i's neighbours), yet a different sample."""
+    a = 2 * np.pi * np.arange(n) / n
+    return np.column_stack([np.cos(2 * a), np.sin(2 * a), 0.02 * np.sin(a)])
+
+
+def feed(est: PhaseEstimator, cycle: np.ndarray, samples: list[int], t0: float = 0.0,
+         ) -> list[tuple[int, PhaseState, bool, bool]]:
+    """Feed cycle samples (wrapped) one per DT from t0: (index, state, steady, armed) after
+    each."""
+    out = []
+    for k, i in enumerate(samples):
+        idx = est.update(t0 + k * DT, cycle[i % len(cycle)])
+        out.append((idx, est.state, est.steady, est.armed))
+    return out
+
+
+def test_without_a_pace_the_estimate_follows_the_joints_across_the_wrap() -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, None, arm_samples=3)
+    samples = list(range(110, 135))  # over sample 0
+    got = feed(est, cycle, samples)
+    assert [g[0] for g in got] == [i % N for i in samples]
+    # the first sample is matched over the whole cycle, nothing to agree with yet
+    assert got[0][1:] == (PhaseState.ACQUIRING, False, False)
+    assert not PhaseEstimator(cycle, None, 3).locked
+    # then the joints advancing a sample at a time: locked and steady throughout, armed
+    # from the third steady sample, the wrap through sample 0 included
+    assert all(g[1] is PhaseState.LOCKED and g[2] for g in got[1:])
+    assert [g[3] for g in got] == [False, False, False] + [True] * (len(samples) - 3)
+
+
+@pytest.mark.parametrize("step", [WINDOW, WINDOW + 1, 40, -1])
+def test_without_a_pace_a_step_beyond_the_window_is_found_but_not_steady(step: int) -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, None, arm_samples=1)
+    feed(est, cycle, [10, 11])
+    assert est.steady and est.armed
+    idx = est.update(1.0, cycle[11 + step])
+    assert idx == 11 + step  # past the window's edge: found over the whole cycle
+    assert est.state is PhaseState.LOCKED and est.locked
+    # a step forwards of up to a window agrees with the joints; further, or backwards, not
+    assert est.steady is (0 <= step <= WINDOW)
+    assert est.armed  # still locked: the arming stands
+
+
+def test_without_a_pace_the_search_keeps_to_the_window_of_the_previous_sample() -> None:
+    cycle = two_laps()
+    est = PhaseEstimator(cycle, None, arm_samples=1)
+    feed(est, cycle, [30, 31])
+    q = cycle[92]  # the other lap, where sample 32 is: 32 is the nearest in the window
+    assert est.nearest(q) == 32
+    assert est.nearest(q, everywhere=True) == 92
+    assert est.nearest(q, around=90) == 92  # a window about sample 90 holds it
+    assert est.update(1.0, q) == 32 and est.steady and est.state is PhaseState.LOCKED
+
+
+def test_a_fresh_estimate_is_matched_over_the_whole_cycle() -> None:
+    cycle = two_laps()
+    est = PhaseEstimator(cycle, None, arm_samples=1)
+    assert est.nearest(cycle[92]) == 92  # fresh: no window yet
+    assert est.update(0.0, cycle[92]) == 92
+
+
+@pytest.mark.parametrize("sample_dt", [None, 0.0, -DT])
+def test_a_pace_that_is_not_positive_is_no_pace(sample_dt: float | None) -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, sample_dt, arm_samples=2)
+    assert est.sample_dt is None
+    got = feed(est, cycle, [10, 11, 12, 60, 61])
+    assert [g[0] for g in got] == [10, 11, 12, 60, 61]
+    assert [g[1] for g in got] == [PhaseState.ACQUIRING] + [PhaseState.LOCKED] * 4
+    assert [g[2] for g in got] == [False, True, True, False, True]
+    assert [g[3] for g in got] == [False, False, True, True, True]
+
+
+def test_with_a_pace_acquiring_matches_over_the_whole_cycle_then_locks() -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=2)
+    assert est.sample_dt == DT
+    assert est.update(0.0, cycle[10]) == 10 and est.state is PhaseState.ACQUIRING
+    # the robot is elsewhere on its cycle (the first sample was off): found over the whole
+    # cycle, not within a window of sample 10
+    samples = list(range(70, 80))
+    got = feed(est, cycle, samples, t0=DT)
+    assert [g[0] for g in got] == samples
+    # the nearest sample advancing at the pace AGREE times in a row locks the phase
+    lock = AGREE
+    assert [g[1] for g in got[:lock]] == [PhaseState.ACQUIRING] * lock
+    assert all(g[1] is PhaseState.LOCKED for g in got[lock:])
+    assert [g[2] for g in got] == [False] * lock + [True] * (len(samples) - lock)
+    assert [g[3] for g in got] == [False] * (lock + 1) + [True] * (len(samples) - lock - 1)
+
+
+@pytest.mark.parametrize("arm_samples", [1, 7, 300])
+def test_the_estimate_arms_after_arm_samples_steady_samples(arm_samples: int) -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=arm_samples)
+    got = feed(est, cycle, list(range(arm_samples + 20)))
+    steady = np.array([g[2] for g in got])
+    assert not steady[:AGREE].any() and steady[AGREE:].all()  # locked after acquiring
+    armed = [g[3] for g in got]
+    assert armed == list(np.cumsum(steady) >= arm_samples)
+    assert armed.index(True) == AGREE + arm_samples - 1
+
+
+def test_a_reset_forgets_that_the_estimate_agreed_with_the_joints() -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=1)
+    assert not est.steady and not est.armed and est.state is PhaseState.FRESH
+    feed(est, cycle, list(range(10)))
+    assert est.steady and est.armed and est.locked
+    est.reset()
+    assert (est.index, est.state, est.steady, est.armed) == (-1, PhaseState.FRESH, False,
+                                                             False)
+    feed(est, cycle, list(range(10)))
+    est.reset(start=40, t_start=5.0)
+    assert (est.index, est.state, est.steady, est.armed) == (40, PhaseState.BLENDING, False,
+                                                             False)
+    assert est.locked
+    # the blend back: the estimate stands at the resumed sample, not steady
+    assert est.update(4.9, cycle[40]) == 40 and not est.steady
