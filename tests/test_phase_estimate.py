@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hexrun.cycle.search import WINDOW
-from hexrun.detect.phase import AGREE, PhaseEstimator, PhaseState
+from hexrun.detect.phase import AGREE, LOST, PhaseEstimator, PhaseState
 
 N = 120  # cycle samples (more than a window's 2 WINDOW + 1)
 DT = 0.03  # [s] between cycle samples at the gait's pace
@@ -56,14 +56,14 @@ def test_without_a_pace_the_estimate_follows_the_joints_across_the_wrap() -> Non
     assert [g[3] for g in got] == [False, False, False] + [True] * (len(samples) - 3)
 
 
-@pytest.mark.parametrize("step", [WINDOW, WINDOW + 1, 40, -1])
+@pytest.mark.parametrize("step", [WINDOW, WINDOW + 1, 40, -1, -WINDOW - 1, -30])
 def test_without_a_pace_a_step_beyond_the_window_is_found_but_not_steady(step: int) -> None:
     cycle = ring()
     est = PhaseEstimator(cycle, None, arm_samples=1)
     feed(est, cycle, [10, 11])
     assert est.steady and est.armed
     idx = est.update(1.0, cycle[11 + step])
-    assert idx == 11 + step  # past the window's edge: found over the whole cycle
+    assert idx == (11 + step) % N  # past the window's edge: found over the whole cycle
     assert est.state is PhaseState.LOCKED and est.locked
     # a step forwards of up to a window agrees with the joints; further, or backwards, not
     assert est.steady is (0 <= step <= WINDOW)
@@ -146,3 +146,32 @@ def test_a_reset_forgets_that_the_estimate_agreed_with_the_joints() -> None:
     assert est.locked
     # the blend back: the estimate stands at the resumed sample, not steady
     assert est.update(4.9, cycle[40]) == 40 and not est.steady
+
+
+@pytest.mark.parametrize("good", [0, 1, 5])
+def test_a_resumed_phase_is_lost_after_lost_samples_at_the_window_s_edge(good: int) -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=1)
+    est.reset(start=40, t_start=0.0)
+    # ``good`` samples where the gait goes on, then the joints half a cycle off at the pace
+    samples = [40 + k for k in range(good)] + [100 + k for k in range(good, good + 12)]
+    got = feed(est, cycle, samples)
+    states = [g[1] for g in got]
+    assert all(g[2] and g[3] for g in got[:good])  # on the cycle: steady, armed
+    off = states[good:]
+    # the first LOST samples at the window's edge keep the lock (the joints may lag), the
+    # next loses the phase: disarmed, the estimate acquires it again
+    assert off[:LOST] == [PhaseState.LOCKED] * LOST
+    assert off[LOST] is PhaseState.ACQUIRING
+    assert not any(g[2] for g in got[good:])
+    assert [g[3] for g in got[good:]] == [good > 0] * LOST + [False] * (12 - LOST)
+
+
+def test_a_phase_locked_by_acquiring_is_lost_after_lost_samples_at_the_window_s_edge() -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=1)
+    got = feed(est, cycle, list(range(10)) + [70 + k for k in range(10, 22)])
+    states = [g[1] for g in got]
+    assert states[AGREE:10] == [PhaseState.LOCKED] * (10 - AGREE)
+    assert states[10:10 + LOST] == [PhaseState.LOCKED] * LOST
+    assert states[10 + LOST] is PhaseState.ACQUIRING and not got[10 + LOST][3]
