@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hexrun.cycle.search import WINDOW
-from hexrun.detect.phase import AGREE, LOST, PhaseEstimator, PhaseState
+from hexrun.detect.phase import AGREE, LOST, NUDGE, PULL, PhaseEstimator, PhaseState
 
 N = 120  # cycle samples (more than a window's 2 WINDOW + 1)
 DT = 0.03  # [s] between cycle samples at the gait's pace
@@ -175,3 +175,32 @@ def test_a_phase_locked_by_acquiring_is_lost_after_lost_samples_at_the_window_s_
     assert states[AGREE:10] == [PhaseState.LOCKED] * (10 - AGREE)
     assert states[10:10 + LOST] == [PhaseState.LOCKED] * LOST
     assert states[10 + LOST] is PhaseState.ACQUIRING and not got[10 + LOST][3]
+
+
+def locked_at_ten(arm_samples: int = 1) -> PhaseEstimator:
+    """An estimate locked on the ring at the pace, fed samples 0..9 at 0..9 DT."""
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=arm_samples)
+    feed(est, cycle, list(range(10)))
+    assert est.state is PhaseState.LOCKED and est.index == 9
+    return est
+
+
+@pytest.mark.parametrize(("sample", "steady"), [(18, True), (19, False), (3, True),
+                                                (2, False)])
+def test_a_locked_estimate_agrees_with_joints_within_nudge_samples(sample: int,
+                                                                   steady: bool) -> None:
+    est = locked_at_ten()
+    # at 10.25 DT the pace puts the phase at 10.25: sample 18 is 7.75 ahead, 19 is 8.75
+    est.update(10.25 * DT, ring()[sample])
+    assert est.steady is steady and est.state is PhaseState.LOCKED and est.armed
+
+
+def test_joints_far_ahead_nudge_a_locked_estimate_by_at_most_pull_nudge_a_sample() -> None:
+    est = locked_at_ten()
+    cycle = ring()
+    got = [est.update((9.25 + j) * DT, cycle[29 + j]) for j in range(1, 7)]  # ~20 ahead
+    # the pace's sample a sample and the clipped pull's PULL * NUDGE = 2 more
+    assert PULL * NUDGE == 2
+    assert got == [round(9.25 + 3 * j) for j in range(1, 7)] == [12, 15, 18, 21, 24, 27]
+    assert not est.steady and est.state is PhaseState.LOCKED
