@@ -204,3 +204,14 @@ def test_joints_far_ahead_nudge_a_locked_estimate_by_at_most_pull_nudge_a_sample
     assert PULL * NUDGE == 2
     assert got == [round(9.25 + 3 * j) for j in range(1, 7)] == [12, 15, 18, 21, 24, 27]
     assert not est.steady and est.state is PhaseState.LOCKED
+
+
+def test_after_a_resume_s_blend_the_phase_runs_on_from_the_blend_s_end() -> None:
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=1)
+    feed(est, cycle, list(range(10)))
+    est.reset(start=40, t_start=1.0)
+    # the first joint sample 5 DT after the blend's end: the gait has run on 5 samples
+    got = feed(est, cycle, [45 + k for k in range(5)], t0=1.0 + 5 * DT)
+    assert [g[0] for g in got] == [45, 46, 47, 48, 49]
+    assert all(g[1] is PhaseState.LOCKED and g[2] and g[3] for g in got)
