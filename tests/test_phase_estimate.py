@@ -215,3 +215,13 @@ def test_after_a_resume_s_blend_the_phase_runs_on_from_the_blend_s_end() -> None
     got = feed(est, cycle, [45 + k for k in range(5)], t0=1.0 + 5 * DT)
     assert [g[0] for g in got] == [45, 46, 47, 48, 49]
     assert all(g[1] is PhaseState.LOCKED and g[2] and g[3] for g in got)
+
+
+@pytest.mark.parametrize("n", [120, 121])
+def test_without_a_pace_joints_standing_still_agree_on_even_and_odd_cycles(n: int) -> None:
+    cycle = ring(n)
+    est = PhaseEstimator(cycle, None, arm_samples=2)
+    got = feed(est, cycle, [n - 2, n - 2, n - 1, n - 1, 0, 0, 1])  # still, on, still, ...
+    assert [g[0] for g in got] == [n - 2, n - 2, n - 1, n - 1, 0, 0, 1]
+    assert [g[2] for g in got] == [False] + [True] * 6
+    assert [g[3] for g in got] == [False, False] + [True] * 5
