@@ -114,13 +114,18 @@ def run_module(name: str, target: dict, work: Path, sample: int | None, seed: in
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
 
     with use_db(str(session), WorkDB.Mode.open) as db:
-        specs = [(item.job_id, item.mutations[0].operator_name) for item in db.work_items]
-        plausible = sorted(job for job, op in specs if PLAUSIBLE.match(op))
-        keep = plausible
-        if sample is not None and sample < len(keep):
-            keep = sorted(random.Random(f"{seed}:{name}").sample(plausible, sample))
-        for job, _ in specs:
-            if job not in set(keep):
+        # cosmic-ray's job ids are random: the sample is drawn over what each mutant is
+        # (operator and occurrence), so that a seed draws the same mutants every run
+        specs = [(item.job_id, item.mutations[0].operator_name,
+                  int(item.mutations[0].occurrence)) for item in db.work_items]
+        plausible = sorted((op, k, job) for job, op, k in specs if PLAUSIBLE.match(op))
+        chosen = plausible
+        if sample is not None and sample < len(chosen):
+            chosen = sorted(random.Random(f"{seed}:{name}").sample(plausible, sample))
+        keep = [job for _, _, job in chosen]
+        kept = set(keep)
+        for job, _, _ in specs:
+            if job not in kept:
                 db.set_result(job, WorkResult(output="not run: implausible or not sampled",
                                               worker_outcome=WorkerOutcome.SKIPPED))
     t0 = time.perf_counter()

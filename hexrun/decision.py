@@ -86,6 +86,8 @@ class Decision:
             recovery it has given up on (``reason`` says why).
         attempt: the planning attempt this call made (``recover`` and ``hold``), else None
             (also on the repeats of a ``recover`` decision while its path is executed).
+        detected: this call detected a slip (its ``t`` is the paper's t_s, the ``t_detect``
+            of the recovery that follows).
     """
 
     kind: Kind
@@ -101,3 +103,4 @@ class Decision:
     terminal: bool = False
     command: np.ndarray | None = None
     attempt: AttemptReport | None = None
+    detected: bool = False

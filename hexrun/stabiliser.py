@@ -222,7 +222,7 @@ class Stabiliser:
                 s.new_joints = False
             return Decision(Kind.CONTINUE, t)
         self._detect(sample, detection)
-        return self._attempt(sample)
+        return dataclasses.replace(self._attempt(sample), detected=True)
 
     def _recovering(self, t: float) -> Decision:
         """Back inside M_constr by itself: ``resume``; else the next planning attempt."""

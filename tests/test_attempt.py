@@ -141,3 +141,16 @@ def test_compliant_servos_get_a_command_apart_from_the_path(cache: StableCache,
         assert d.command is not None and d.command.shape == d.path.shape
         assert not np.array_equal(d.command, d.path)
     stab.close()
+
+
+def test_the_detecting_call_says_so_and_no_other(cache: StableCache) -> None:
+    stab = Stabiliser(cache, RuntimeConfig(plan_budget=30.0))
+    t = _walk(stab, cache, 1.0) + 1 / 35
+    stab.on_imu(t - 0.001, LEVEL)
+    first = stab.on_joints(t, _slipped(cache, t))
+    later = [stab.on_imu(t + 0.01 * k, LEVEL) for k in range(1, 6)]
+    assert first.detected and first.kind in (Kind.RECOVER, Kind.HOLD)
+    assert not any(d.detected for d in later)
+    (event,) = stab.log.of("detected")
+    assert event["t"] == first.t
+    stab.close()

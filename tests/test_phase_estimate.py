@@ -225,3 +225,13 @@ def test_without_a_pace_joints_standing_still_agree_on_even_and_odd_cycles(n: in
     assert [g[0] for g in got] == [n - 2, n - 2, n - 1, n - 1, 0, 0, 1]
     assert [g[2] for g in got] == [False] + [True] * 6
     assert [g[3] for g in got] == [False, False] + [True] * 5
+
+
+def test_a_resume_without_a_time_runs_on_from_the_next_sample() -> None:
+    """``reset(start)`` with no ``t_start`` (a direct caller's resume): the phase starts at the
+    resumed sample and runs on from the first joint sample, instead of an infinite step."""
+    cycle = ring()
+    est = PhaseEstimator(cycle, DT, arm_samples=1)
+    est.reset(30)
+    assert est.update(5.0, cycle[30]) == 30
+    assert est.update(5.0 + 4 * DT, cycle[34]) == 34 and est.steady

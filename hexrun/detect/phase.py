@@ -130,7 +130,8 @@ class PhaseEstimator:
         if t < self.t_start:  # the gait engine blends back to the resumed sample
             self.steady = False
             return
-        ran = max(0.0, t - max(self._t_estimate, self.t_start)) / self.sample_dt
+        since = max(self._t_estimate, self.t_start)  # -inf: a resume with no time given
+        ran = max(0.0, t - since) / self.sample_dt if math.isfinite(since) else 0.0
         predicted = self._estimate + ran
         self._t_estimate = float(t)
         miss = self._run_on(q, predicted) if self.locked else self._acquire(q, predicted)

@@ -35,7 +35,7 @@ from hexrun.config import RuntimeConfig
 from hexrun.config.param import STRING, check_params, param, params_of
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
-from hexrun.stabiliser import Decision, Kind, Stabiliser
+from hexrun.stabiliser import Decision, Kind, Mode, Stabiliser
 from hexsim.control.executor import ExecutorMode, GaitExecutor
 from hexsim.control.pid import LevellingPid, PidConfig
 from hexsim.units import US
@@ -149,7 +149,10 @@ class Controller:
         self.compute_s = 0.0
         self.recoveries: list[Recovery] = []
         self._open: float | None = None  # t_detect of the recovery going on
-        self._n_detected = 0
+        self._detections: list[float] = []  # when the stabiliser detected a slip [s]
+        self._opened = 0  # detections a recovery has been opened for
+        self._attempts: list[float] = []  # when it made a planning attempt [s]
+        self._executed: list[float] = []  # when it counted a path as executed [s]
         self._runner_events: list[dict[str, Any]] = []
         self._rp: tuple[float, float] | None = None
         self.monitor_t = math.nan
@@ -169,6 +172,10 @@ class Controller:
         cm = self.compute
         w0 = time.perf_counter()
         d = fn(*args)
+        if d.detected:
+            self._detections.append(d.t)
+        if d.attempt is not None:
+            self._attempts.append(d.t)
         if cm.kind == "measured":
             spent = time.perf_counter() - w0
         else:
@@ -236,26 +243,22 @@ class Controller:
 
     def path_done(self, t: float) -> None:
         if self.stab is not None:
+            if self.stab.mode is Mode.EXECUTING:  # the stabiliser counts the path executed
+                self._executed.append(t)
             self._call(t, self.stab.on_path_done, self.compute.imu_call, t)
 
     def _open_recovery(self) -> None:
         """Open a recovery at a new "detected" event (one the executor has acted upon)."""
-        if self.stab is None:
-            return
-        log = self.stab.log
-        if log.counts["detected"] > self._n_detected:  # counts, unlike log.events, never wrap
-            self._n_detected = log.counts["detected"]
+        if len(self._detections) > self._opened:
+            self._opened = len(self._detections)
             if self._open is None:
-                self._open = float(log.last["detected"]["t"])
+                self._open = float(self._detections[-1])
 
     def _recovery(self, t_detect: float, t_continue: float) -> Recovery:
-        """The recovery detected at ``t_detect``, with its planning calls and executed paths
-        counted from the stabiliser's log."""
-        assert self.stab is not None
-        log = self.stab.log
-        return Recovery(t_detect, t_continue,
-                        sum(1 for e in log.of("attempt") if e["t"] >= t_detect),
-                        sum(1 for e in log.of("executed") if e["t"] >= t_detect))
+        """The recovery detected at ``t_detect``, with the planning calls and executed paths
+        the stabiliser's decisions reported since."""
+        return Recovery(t_detect, t_continue, sum(1 for t in self._attempts if t >= t_detect),
+                        sum(1 for t in self._executed if t >= t_detect))
 
     def _close_recovery(self, t: float) -> None:
         if self._open is None or self.stab is None:
