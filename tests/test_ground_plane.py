@@ -1,0 +1,120 @@
+"""GroundPlane's filter on its own, on seeded synthetic samples: the defaults the docs state
+(docs/runtime.md, "Ground plane"), the first sample, the step towards each later sample along
+the great circle (any tilt direction, not roll only), and samples that are not newer."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hexrun.detect.ground import GroundPlane
+
+DEG = math.pi / 180
+LEVEL = np.array([[0.0, 0.0, 1.0]])  # the resting facet of a body level on its ground
+
+
+def _angle(a: tuple[float, ...], b: tuple[float, ...]) -> float:
+    """The angle between two unit vectors [rad], accurate for small angles too."""
+    cross = np.cross(a, b)
+    return math.atan2(float(np.linalg.norm(cross)), float(np.dot(a, b)))
+
+
+# --------------------------------------------------------------------------- defaults
+def test_a_fresh_estimate_is_level_and_unknown() -> None:
+    g = GroundPlane()
+    assert g.normal_in_h == (0.0, 0.0, 1.0)
+    assert g.ground_roll_pitch() == (0.0, 0.0)
+    assert g.about_ground(0.1, -0.2) == pytest.approx((0.1, -0.2), abs=1e-12)
+    assert not g.known and g.updates == 0
+    # the nearest facet to a level estimate is the level one, whichever comes first
+    tilted = np.array([[-math.sin(40 * DEG), 0.0, math.cos(40 * DEG)], [0.0, 0.0, 1.0]])
+    g.learn(0.0, 0.0, 0.0, tilted)
+    assert g.ground_roll_pitch() == pytest.approx((0.0, 0.0), abs=1e-12)
+
+
+def test_the_default_rate_limit_is_2_deg_per_s() -> None:
+    g = GroundPlane()
+    g.learn(0.0, 0.0, 0.0, LEVEL)
+    for k in range(1, 11):  # 5 deg away: the low-pass step (0.05 deg) exceeds the limit
+        g.learn(0.01 * k, 5 * DEG, 0.0, LEVEL)
+    assert g.ground_roll_pitch() == pytest.approx((0.1 * 2 * DEG, 0.0), abs=1e-9)
+
+
+@pytest.mark.parametrize(("tilt_deg", "learnt_deg"), [(14.5, 14.5), (20.0, 15.0)])
+def test_the_default_tilt_limit_is_15_deg(tilt_deg: float, learnt_deg: float) -> None:
+    g = GroundPlane()
+    g.learn(0.0, tilt_deg * DEG, 0.0, LEVEL)
+    assert g.ground_roll_pitch()[0] == pytest.approx(learnt_deg * DEG, abs=1e-12)
+
+
+# --------------------------------------------------------------------------- first sample
+def test_the_first_sample_sets_the_estimate_and_later_ones_are_filtered() -> None:
+    """Even a level first sample (no turn at all) makes the estimate known; the next
+    sample, 10 deg away, is then absorbed at the rate limit, not at once."""
+    g = GroundPlane(time_constant=1.0, rate_limit=2 * DEG)
+    g.learn(0.0, 0.0, 0.0, LEVEL)
+    assert g.known and g.updates == 1
+    assert g.ground_roll_pitch() == (0.0, 0.0)
+    g.learn(0.01, 10 * DEG, 0.0, LEVEL)
+    assert g.updates == 2
+    assert g.ground_roll_pitch() == pytest.approx((0.01 * 2 * DEG, 0.0), abs=1e-12)
+    g.reset()  # forgotten: the next sample sets it again, whatever its time
+    assert not g.known
+    g.learn(0.005, 10 * DEG, 0.0, LEVEL)
+    assert g.known and g.updates == 3
+    assert g.ground_roll_pitch() == pytest.approx((10 * DEG, 0.0), abs=1e-12)
+
+
+# --------------------------------------------------------------------------- the filter step
+@pytest.mark.parametrize("seed", range(4))
+def test_each_step_turns_along_the_great_circle_by_the_filtered_angle(seed: int) -> None:
+    """From a random ground (up to 10 deg in any direction), one sample up to 12 deg from
+    level, dt from 10 ms to 2 s: the estimate turns towards the sample, in the plane of
+    both, by min(angle (1 - exp(-dt / tau)), rate_limit dt)."""
+    rng = np.random.default_rng(seed)
+    tau, rate = 0.7, 3 * DEG
+    for dt in (0.01, 0.1, 0.5, 2.0):
+        g = GroundPlane(time_constant=tau, rate_limit=rate, max_tilt=15 * DEG)
+        r0, p0 = rng.uniform(-7, 7, 2) * DEG
+        g.learn(1.0, r0, p0, LEVEL)
+        before = g.normal_in_h
+        assert g.ground_roll_pitch() == pytest.approx((r0, p0), abs=1e-12)
+        r1, p1 = rng.uniform(-8.5, 8.5, 2) * DEG
+        g.learn(1.0 + dt, r1, p1, LEVEL)
+        after = g.normal_in_h
+        sample = (math.sin(p1) * math.cos(r1), -math.sin(r1), math.cos(p1) * math.cos(r1))
+        angle = _angle(before, sample)
+        step = min(angle * (1.0 - math.exp(-dt / tau)), rate * dt)
+        assert _angle(before, after) == pytest.approx(step, abs=1e-12), dt
+        assert _angle(after, sample) == pytest.approx(angle - step, abs=1e-12), dt
+        assert float(np.linalg.norm(after)) == pytest.approx(1.0, abs=1e-12)
+        assert g.updates == 2
+
+
+def test_a_pitch_slope_is_followed_like_a_roll_slope() -> None:
+    g = GroundPlane(time_constant=1.0, rate_limit=2 * DEG)
+    g.learn(0.0, 0.0, 10 * DEG, LEVEL)
+    assert g.ground_roll_pitch() == pytest.approx((0.0, 10 * DEG), abs=1e-12)
+    for k in range(1, 31):
+        g.learn(0.01 * k, 0.0, 14 * DEG, LEVEL)
+    assert g.ground_roll_pitch() == pytest.approx((0.0, 10 * DEG + 0.3 * 2 * DEG), abs=1e-9)
+    assert g.updates == 31
+
+
+# --------------------------------------------------------------------------- sample times
+def test_samples_not_newer_than_the_last_are_ignored() -> None:
+    """A sample at the last sample's time, or earlier (a reordered stream), changes
+    nothing: neither the estimate nor the time the next step is measured from."""
+    g = GroundPlane(time_constant=1.0, rate_limit=2 * DEG)
+    g.learn(1.0, 5 * DEG, 0.0, LEVEL)
+    g.learn(1.1, 8 * DEG, 0.0, LEVEL)
+    learnt, updates = g.normal_in_h, g.updates
+    assert g.ground_roll_pitch()[0] == pytest.approx(5 * DEG + 0.2 * DEG, abs=1e-12)
+    for t in (1.1, 1.05, 0.5, -3.0):
+        g.learn(t, 0.0, 0.0, LEVEL)
+        assert g.normal_in_h == learnt and g.updates == updates, t
+    g.learn(1.11, 8 * DEG, 0.0, LEVEL)  # 10 ms after the last newer sample
+    assert g.ground_roll_pitch()[0] == pytest.approx(5 * DEG + 0.22 * DEG, abs=1e-12)
+    assert g.updates == updates + 1
