@@ -67,6 +67,21 @@ def test_the_first_sample_sets_the_estimate_and_later_ones_are_filtered() -> Non
     assert g.ground_roll_pitch() == pytest.approx((10 * DEG, 0.0), abs=1e-12)
 
 
+def test_reset_forgets_a_slope_back_to_level() -> None:
+    """After reset() the estimate is level again until the next sample: B's tilt about L is
+    the IMU's, and the next sample's facet is the one nearest level."""
+    g = GroundPlane()
+    g.learn(0.0, 10 * DEG, -5 * DEG, LEVEL)
+    assert g.ground_roll_pitch() == pytest.approx((10 * DEG, -5 * DEG), abs=1e-12)
+    g.reset()
+    assert g.normal_in_h == (0.0, 0.0, 1.0) and not g.known
+    assert g.ground_roll_pitch() == (0.0, 0.0)
+    assert g.about_ground(0.1, -0.2) == pytest.approx((0.1, -0.2), abs=1e-12)
+    tilted = np.array([[-math.sin(40 * DEG), 0.0, math.cos(40 * DEG)], [0.0, 0.0, 1.0]])
+    g.learn(1.0, 0.0, 0.0, tilted)
+    assert g.ground_roll_pitch() == pytest.approx((0.0, 0.0), abs=1e-12)
+
+
 # --------------------------------------------------------------------------- the filter step
 @pytest.mark.parametrize("seed", range(4))
 def test_each_step_turns_along_the_great_circle_by_the_filtered_angle(seed: int) -> None:
