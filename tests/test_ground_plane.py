@@ -133,3 +133,22 @@ def test_samples_not_newer_than_the_last_are_ignored() -> None:
     g.learn(1.11, 8 * DEG, 0.0, LEVEL)  # 10 ms after the last newer sample
     assert g.ground_roll_pitch()[0] == pytest.approx(5 * DEG + 0.22 * DEG, abs=1e-12)
     assert g.updates == updates + 1
+
+
+# --------------------------------------------------------------------------- long streams
+@pytest.mark.parametrize("axis", ["roll", "pitch"])
+@pytest.mark.parametrize("slope_deg", [10.0, 60.0])
+def test_a_long_noisy_stream_learns_the_slope_with_a_unit_estimate(axis: str,
+                                                                   slope_deg: float) -> None:
+    """20 s at 100 Hz of 0.5 deg IMU noise on a slope (the class takes any max_tilt, here
+    80 deg): the estimate stays a unit vector and ends on the slope."""
+    rng = np.random.default_rng(7)
+    g = GroundPlane(time_constant=1.0, rate_limit=2 * DEG, max_tilt=80 * DEG)
+    roll, pitch = (slope_deg * DEG, 0.0) if axis == "roll" else (0.0, slope_deg * DEG)
+    g.learn(0.0, roll, pitch, LEVEL)
+    for k in range(1, 2001):
+        noise = rng.normal(0.0, 0.5 * DEG, 2)
+        g.learn(0.01 * k, roll + noise[0], pitch + noise[1], LEVEL)
+        assert math.fsum(c * c for c in g.normal_in_h) == pytest.approx(1.0, abs=1e-12), k
+    learnt = g.ground_roll_pitch()[0 if axis == "roll" else 1]
+    assert learnt == pytest.approx(slope_deg * DEG, abs=0.2 * DEG)
