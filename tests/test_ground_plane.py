@@ -49,6 +49,22 @@ def test_the_default_tilt_limit_is_15_deg(tilt_deg: float, learnt_deg: float) ->
     assert g.ground_roll_pitch()[0] == pytest.approx(learnt_deg * DEG, abs=1e-12)
 
 
+@pytest.mark.parametrize("direction_deg", [0.0, 90.0, 35.0, -120.0])
+def test_a_steeper_ground_is_clamped_to_max_tilt_in_its_own_direction(
+        direction_deg: float) -> None:
+    """A first sample 25 deg from level, tilted towards any azimuth (0: along x, a pitch;
+    90: along y, a roll) is taken as max_tilt (12 deg) in the same azimuth, a unit normal."""
+    az = direction_deg * DEG
+    facet = np.array([[math.sin(25 * DEG) * math.cos(az), math.sin(25 * DEG) * math.sin(az),
+                       math.cos(25 * DEG)]])
+    g = GroundPlane(max_tilt=12 * DEG)
+    g.learn(0.0, 0.0, 0.0, facet)
+    x, y, z = g.normal_in_h
+    assert (x, y, z) == pytest.approx((math.sin(12 * DEG) * math.cos(az),
+                                       math.sin(12 * DEG) * math.sin(az),
+                                       math.cos(12 * DEG)), abs=1e-12)
+
+
 # --------------------------------------------------------------------------- first sample
 def test_the_first_sample_sets_the_estimate_and_later_ones_are_filtered() -> None:
     """Even a level first sample (no turn at all) makes the estimate known; the next
@@ -116,6 +132,27 @@ def test_a_pitch_slope_is_followed_like_a_roll_slope() -> None:
         g.learn(0.01 * k, 0.0, 14 * DEG, LEVEL)
     assert g.ground_roll_pitch() == pytest.approx((0.0, 10 * DEG + 0.3 * 2 * DEG), abs=1e-9)
     assert g.updates == 31
+
+
+@pytest.mark.parametrize(("roll_deg", "pitch_deg"), [(100.0, 0.0), (0.0, -130.0),
+                                                    (95.0, 60.0)])
+def test_a_sample_more_than_90_deg_away_is_turned_to_along_the_great_circle(
+        roll_deg: float, pitch_deg: float) -> None:
+    """An IMU sample far past level (the body rolled over, say) from a level estimate: the
+    estimate turns towards it in the plane of both, by the rate limit (10 ms) or by the
+    low-pass share of the whole angle (2 s); no tilt limit here."""
+    r, p = roll_deg * DEG, pitch_deg * DEG
+    sample = (math.sin(p) * math.cos(r), -math.sin(r), math.cos(p) * math.cos(r))
+    angle = _angle((0.0, 0.0, 1.0), sample)
+    assert angle > 90 * DEG
+    for dt, low_pass in ((0.01, False), (2.0, True)):
+        g = GroundPlane(time_constant=1.0, rate_limit=60 * DEG, max_tilt=math.pi)
+        g.learn(1.0, 0.0, 0.0, LEVEL)
+        g.learn(1.0 + dt, r, p, LEVEL)
+        step = min(angle * (1.0 - math.exp(-dt)), 60 * DEG * dt)
+        assert (step < 60 * DEG * dt) is low_pass
+        assert _angle((0.0, 0.0, 1.0), g.normal_in_h) == pytest.approx(step, abs=1e-12), dt
+        assert _angle(g.normal_in_h, sample) == pytest.approx(angle - step, abs=1e-12), dt
 
 
 # --------------------------------------------------------------------------- sample times
