@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from hexrun.detect.ground import GroundPlane
+from hexrun.geometry import rotate_vector_to_body
 
 DEG = math.pi / 180
 LEVEL = np.array([[0.0, 0.0, 1.0]])  # the resting facet of a body level on its ground
@@ -189,3 +190,54 @@ def test_a_long_noisy_stream_learns_the_slope_with_a_unit_estimate(axis: str,
         assert math.fsum(c * c for c in g.normal_in_h) == pytest.approx(1.0, abs=1e-12), k
     learnt = g.ground_roll_pitch()[0 if axis == "roll" else 1]
     assert learnt == pytest.approx(slope_deg * DEG, abs=0.2 * DEG)
+
+
+# --------------------------------------------------------------------------- rounding
+# slopes [rad] whose repeated sample has a dot product with the estimate that rounds to just
+# above 1 (measured; ~18 % of random slopes) and that miss the division by zero below
+ROUNDED_ABOVE_1 = [(0.1094, 0.1441), (0.0152, 0.1519), (0.1103, -0.1736), (0.1736, 0.1678),
+                   (-0.1274, 0.0773), (0.1314, -0.1541)]
+
+
+@pytest.mark.parametrize(("roll", "pitch"), ROUNDED_ABOVE_1)
+def test_a_steady_slope_leaves_the_estimate_where_it_is(roll: float, pitch: float) -> None:
+    """The same sample again (a robot standing still on a slope): a dot product of the two
+    unit vectors just above 1 must read as no turn at all."""
+    g = GroundPlane()
+    g.learn(0.0, roll, pitch, LEVEL)
+    learnt = g.normal_in_h
+    g.learn(0.01, roll, pitch, LEVEL)
+    assert g.normal_in_h == pytest.approx(learnt, abs=1e-12)
+
+
+@pytest.mark.xfail(strict=True, raises=ZeroDivisionError, reason="bug in GroundPlane.learn: "
+                   "a dot product rounding just below 1 gives an angle of ~1.5e-8 rad (over "
+                   "the 1e-12 cutoff) with w exactly 0, so sin(step) / wn divides by zero; "
+                   "~7 % of random slopes sampled twice in a row")
+def test_a_repeated_sample_on_a_slope_does_not_fail() -> None:
+    g = GroundPlane()
+    g.learn(0.0, -0.01176240312400003, -0.1301307311322465, LEVEL)
+    g.learn(0.01, -0.01176240312400003, -0.1301307311322465, LEVEL)
+
+
+def test_a_sample_opposite_the_estimate_is_turned_to_at_the_rate_limit() -> None:
+    """A facet normal pointing almost exactly away from the estimate (1e-9 rad off; the
+    dot product may round just below -1): the estimate turns by the rate limit towards it."""
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        g = GroundPlane(rate_limit=2 * DEG, max_tilt=math.pi)
+        first = np.array([*rng.uniform(-0.1, 0.1, 2), 1.0])
+        g.learn(0.0, 0.0, 0.0, (first / np.linalg.norm(first))[None])
+        before = g.normal_in_h
+        roll, pitch = rng.uniform(-10, 10, 2) * DEG
+        up = np.array(rotate_vector_to_body(roll, pitch, before))  # the estimate seen from B
+        side = np.cross(up, (1.0, 0.0, 0.0))
+        facet = -up + 1e-9 * side / np.linalg.norm(side)
+        g.learn(0.01, roll, pitch, (facet / np.linalg.norm(facet))[None])
+        assert _angle(before, g.normal_in_h) == pytest.approx(0.02 * DEG, abs=1e-12)
+        assert float(np.linalg.norm(g.normal_in_h)) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_the_parameters_are_keyword_only() -> None:
+    with pytest.raises(TypeError):
+        GroundPlane(False)  # type: ignore[misc]
