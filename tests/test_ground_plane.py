@@ -210,14 +210,21 @@ def test_a_steady_slope_leaves_the_estimate_where_it_is(roll: float, pitch: floa
     assert g.normal_in_h == pytest.approx(learnt, abs=1e-12)
 
 
-@pytest.mark.xfail(strict=True, raises=ZeroDivisionError, reason="bug in GroundPlane.learn: "
-                   "a dot product rounding just below 1 gives an angle of ~1.5e-8 rad (over "
-                   "the 1e-12 cutoff) with w exactly 0, so sin(step) / wn divides by zero; "
-                   "~7 % of random slopes sampled twice in a row")
-def test_a_repeated_sample_on_a_slope_does_not_fail() -> None:
+def test_a_repeated_sample_on_a_slope_leaves_the_estimate_as_it_is() -> None:
+    """The same tilt twice on a slope: the dot product may round just below 1 (an angle of
+    ~1.5e-8 rad) with nothing left across the estimate; learn() once divided by that zero
+    (~7 % of random slopes). Now the estimate stays, and so on every slope of a sweep."""
     g = GroundPlane()
     g.learn(0.0, -0.01176240312400003, -0.1301307311322465, LEVEL)
+    first = g.normal_in_h
     g.learn(0.01, -0.01176240312400003, -0.1301307311322465, LEVEL)
+    assert g.normal_in_h == pytest.approx(first, abs=1e-12)
+    rng = np.random.default_rng(8)
+    for roll, pitch in rng.uniform(-0.2, 0.2, (2000, 2)):
+        g = GroundPlane()
+        g.learn(0.0, float(roll), float(pitch), LEVEL)
+        g.learn(0.01, float(roll), float(pitch), LEVEL)
+        assert all(math.isfinite(v) for v in g.normal_in_h)
 
 
 def test_a_sample_opposite_the_estimate_is_turned_to_at_the_rate_limit() -> None:

@@ -90,6 +90,8 @@ class GroundPlane:
         step = min(angle * (1.0 - math.exp(-dt / self.time_constant)), self.rate_limit * dt)
         w = tuple(s - c * gi for s, gi in zip(sample, g, strict=True))
         wn = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        if not wn > 0.0:  # parallel to the estimate within rounding: nothing to follow
+            return
         cs, sn = math.cos(step), math.sin(step) / wn
         self.normal_in_h = self._clamp(tuple(cs * gi + sn * wi for gi, wi in zip(g, w,
                                                                                  strict=True)))
