@@ -116,11 +116,12 @@ def test_a_fast_slide_under_the_travel_limit_is_blamed_by_its_speed() -> None:
 
 
 def test_with_three_feet_down_the_foot_that_drifted_from_its_cycle_tip_leads() -> None:
-    """Tripod 0, 2, 4 down, the body moving over them (all tips and the cycle's tips
-    moving alike in B). Foot 0 was put down 30 mm off its cycle tip; then foot 2 slips
-    round foot 4, which changes only the distance 0-2, explained by either of its feet:
-    foot 2, which drifted from its cycle tip since its touchdown, leads; foot 0's
-    touchdown error is not a drift (it is larger than foot 2's slip)."""
+    """Tripod 0, 2, 4 down, the body 12 cm behind the stance's centre and moving over the
+    feet (all tips and the cycle's tips moving alike in B). Foot 0 was put down 30 mm off
+    its cycle tip; then foot 2 slips round foot 4, which changes only the distance 0-2,
+    explained by either of its feet: foot 2, which drifted from its cycle tip since its
+    touchdown, leads; foot 0's touchdown error is not a drift (it is larger than foot 2's
+    slip), nor is where the cycle puts a foot (foot 0's cycle tip is the farther out)."""
     feed, base = Feed(), stance()
     tripod = np.zeros(L, dtype=bool)
     tripod[[0, 2, 4]] = True
@@ -129,7 +130,7 @@ def test_with_three_feet_down_the_foot_that_drifted_from_its_cycle_tip_leads() -
     error = np.array([0.0, 0.03, 0.0])
 
     def body(k: int) -> np.ndarray:
-        return base - np.array([0.1 * k * DT, 0.0, 0.0])  # the body walks on at 0.1 m/s
+        return base + np.array([0.12 - 0.1 * k * DT, 0.0, 0.0])  # walking on at 0.1 m/s
 
     for k in range(3):
         assert feed(body(k), late, body(k)).legs == ()  # feet 2 and 4 down at the lock
@@ -163,8 +164,26 @@ def test_blame_weighs_travel_and_speed_relative_to_their_limits() -> None:
     change[4, 5] = change[5, 4] = 0.6 * TRAVEL
     travel, speed = np.abs(change).max(axis=1), np.abs(speed_pair).max(axis=1)
     assert mon.blame(change, speed_pair, travel, speed, np.zeros(L)) == (0,)
-    change[4, 5] = change[5, 4] = 0.8 * TRAVEL  # now it is not explained
+    change[4, 5] = change[5, 4] = 0.75 * TRAVEL  # exactly half: not under it
     assert mon.blame(change, speed_pair, travel, speed, np.zeros(L)) == (0, 1, 2, 3)
+    change[4, 5] = change[5, 4] = 0.8 * TRAVEL
+    assert mon.blame(change, speed_pair, travel, speed, np.zeros(L)) == (0, 1, 2, 3)
+
+
+def test_samples_at_one_time_give_no_speed() -> None:
+    """Joint samples stamped with the same time (a stalled clock) leave the rate fit without
+    a slope: no speed (not a division by zero), while a slide is still caught by its
+    travel."""
+    mon, tips = PairMonitor(L, RATE, TRAVEL, SPEED), stance()
+    up = ALL.copy()
+    up[0] = False
+    for down in [ALL, ALL, up, ALL, ALL, ALL, ALL]:
+        step = mon.update(1.0, tips, down, tips, True)
+        assert step.legs == () and not step.speed.any()
+    slid = tips.copy()
+    slid[0] += 0.03 * outward(0)
+    step = mon.update(1.0, slid, ALL.copy(), tips, True)
+    assert step.legs == (0,) and not step.speed.any()
 
 
 def test_two_feet_slipping_are_all_returned() -> None:
