@@ -170,6 +170,22 @@ def test_blame_weighs_travel_and_speed_relative_to_their_limits() -> None:
     assert mon.blame(change, speed_pair, travel, speed, np.zeros(L)) == (0, 1, 2, 3)
 
 
+@pytest.mark.parametrize("at_limit", ["travel", "speed"])
+def test_a_foot_at_a_limit_is_not_over(at_limit: str) -> None:
+    """Foot 0's distances changing at twice the speed limit, and the pair 4-5 changed by
+    exactly the travel limit, or changing at exactly the speed limit: feet 4 and 5 are not
+    over (a limit is to be exceeded), so neither is blamed when nothing explains alone."""
+    mon = PairMonitor(L, RATE, TRAVEL, SPEED)
+    change, speed_pair = np.zeros((L, L)), np.zeros((L, L))
+    speed_pair[0, 1:4] = speed_pair[1:4, 0] = 2.0 * SPEED
+    if at_limit == "travel":
+        change[4, 5] = change[5, 4] = TRAVEL
+    else:
+        speed_pair[4, 5] = speed_pair[5, 4] = SPEED
+    travel, speed = np.abs(change).max(axis=1), np.abs(speed_pair).max(axis=1)
+    assert mon.blame(change, speed_pair, travel, speed, np.zeros(L)) == (0, 1, 2, 3)
+
+
 def test_samples_at_one_time_give_no_speed() -> None:
     """Joint samples stamped with the same time (a stalled clock) leave the rate fit without
     a slope: no speed (not a division by zero), while a slide is still caught by its
