@@ -115,29 +115,31 @@ def test_a_fast_slide_under_the_travel_limit_is_blamed_by_its_speed() -> None:
     assert all(s.legs == (0,) for s in steps[RATE - 1:])
 
 
-def test_with_three_feet_down_the_foot_that_drifted_from_its_cycle_tip_leads() -> None:
+@pytest.mark.parametrize("late", [0, 2])
+def test_with_three_feet_down_the_foot_that_drifted_from_its_cycle_tip_leads(
+        late: int) -> None:
     """Tripod 0, 2, 4 down, the body 12 cm behind the stance's centre and moving over the
-    feet (all tips and the cycle's tips moving alike in B). Foot 0 was put down 30 mm off
-    its cycle tip; then foot 2 slips round foot 4, which changes only the distance 0-2,
-    explained by either of its feet: foot 2, which drifted from its cycle tip since its
-    touchdown, leads; foot 0's touchdown error is not a drift (it is larger than foot 2's
-    slip), nor is where the cycle puts a foot (foot 0's cycle tip is the farther out)."""
+    feet (all tips and the cycle's tips moving alike in B); foot ``late`` put down after
+    the lock, the other two down at it. Foot 0 stands 30 mm off its cycle tip from its
+    touchdown (or the lock) on; then foot 2 slips round foot 4, which changes only the
+    distance 0-2, explained by either of its feet: foot 2, which drifted from its cycle tip
+    since its touchdown, leads; foot 0's error at its touchdown or at the lock is not a
+    drift (it is larger than foot 2's slip), nor is where the cycle puts a foot (foot 0's
+    cycle tip is the farther out)."""
     feed, base = Feed(), stance()
     tripod = np.zeros(L, dtype=bool)
     tripod[[0, 2, 4]] = True
-    late = tripod.copy()
-    late[0] = False
+    at_lock = tripod.copy()
+    at_lock[late] = False
     error = np.array([0.0, 0.03, 0.0])
 
     def body(k: int) -> np.ndarray:
         return base + np.array([0.12 - 0.1 * k * DT, 0.0, 0.0])  # walking on at 0.1 m/s
 
-    for k in range(3):
-        assert feed(body(k), late, body(k)).legs == ()  # feet 2 and 4 down at the lock
-    for k in range(3, 6):  # foot 0 put down off its cycle tip
+    for k in range(6):
         tips = body(k)
         tips[0] += error
-        assert feed(tips, tripod, body(k)).legs == ()
+        assert feed(tips, at_lock if k < 3 else tripod, body(k)).legs == ()
     theta = -0.052  # foot 2 turned about foot 4 by -3 degrees in B's xy-plane
     c, s = np.cos(theta), np.sin(theta)
     turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
