@@ -129,3 +129,25 @@ def test_a_urdf_differing_in_one_joint_limit_is_refused(
     robot = build_robot(config_from_dict(default_toml_data, tmp_path))
     with pytest.raises(ConstraintMismatchError, match="the robot's URDF differs"):
         Stabiliser(cache, RuntimeConfig(), constraints=robot.cmap)
+
+
+@pytest.mark.parametrize(("table", "key"), [("stance", "foot_reach_mm"),
+                                            ("constraints", "outer_size_mm"),
+                                            ("constraints", "inner_size_mm")])
+def test_a_difference_below_the_tolerance_is_the_same_constraints(
+        cache: StableCache, default_toml_data: dict[str, Any], config_dir: Path, table: str,
+        key: str) -> None:
+    """A nominal stance or a cuboid 1e-7 mm off (the artefact's values rounded differently,
+    say): accepted; 1e-9 m is the comparison's tolerance, and beyond it they are refused."""
+    value = default_toml_data[table][key]
+    for shift, accepted in ((1e-7, True), (1e-3, False)):
+        changed = [v + shift for v in value] if isinstance(value, list) else value + shift
+        default_toml_data[table][key] = changed
+        robot = build_robot(config_from_dict(default_toml_data, config_dir))
+        if accepted:
+            stab = Stabiliser(cache, RuntimeConfig(), constraints=robot.cmap)
+            assert stab.notes == ()
+            stab.close()
+        else:
+            with pytest.raises(ConstraintMismatchError):
+                Stabiliser(cache, RuntimeConfig(), constraints=robot.cmap)
