@@ -4,6 +4,7 @@ whatever step failed, and an empty neighbourhood is said once per detection."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -92,8 +93,11 @@ def test_a_failing_attempt_is_counted_once_whatever_step_failed(
     monkeypatch.setattr(attempt_module, "build_recovery_problem", no_problem)
     t += 1 / 35
     stab.on_imu(t - 0.001, LEVEL)
+    t0 = time.perf_counter()
     d1 = stab.on_joints(t, _slipped(cache, t))
+    elapsed = time.perf_counter() - t0
     monkeypatch.undo()
+    assert 0.0 <= d1.attempt.plan_time_s <= elapsed  # type: ignore[union-attr]  # this call's
 
     def broken_plan(*args: Any, **kw: Any) -> Any:
         raise RuntimeError("injected: planner broke")
