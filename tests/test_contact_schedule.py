@@ -84,3 +84,16 @@ def test_a_landing_foot_on_the_plane_of_four_supporting_feet_is_down(
     two = np.zeros(legs, dtype=bool)
     two[:2] = True
     assert not schedule.landed(tips, two, ~two).any()  # no plane through two feet
+
+
+def test_a_foot_is_landing_in_the_second_half_of_each_swing(schedule: ContactSchedule) -> None:
+    c = schedule.in_contact
+    n, legs = c.shape
+    want = np.zeros_like(c)
+    for leg in range(legs):
+        for s0 in range(n):
+            if c[s0 - 1, leg] and not c[s0, leg]:  # a lift-off
+                length = next(k for k in range(1, n + 1) if c[(s0 + k) % n, leg])
+                for k in range(length // 2, length):
+                    want[(s0 + k) % n, leg] = True
+    assert want.any() and np.array_equal(schedule.landing, want)

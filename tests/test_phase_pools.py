@@ -172,3 +172,12 @@ def test_pools_on_a_dense_cloud_answer_exactly_up_to_their_reach() -> None:
         want = np.flatnonzero(np.linalg.norm(points - x, axis=1) <= r)
         wrong += not np.array_equal(got, want)
     assert answered > 350 and wrong == 0
+
+
+def test_a_smaller_radius_is_answered_from_the_pools_too(cache: StableCache) -> None:
+    pools = PhasePools(cache.index, cache.cycle_q, 0.15, 3.0, 10_000)
+    q = cache.cycle_q[7] + 0.005
+    for r in (0.15, 0.1, 0.01):
+        got = pools.query(q, r)
+        assert got is not None and np.array_equal(got, cache.index.query_radius(q, r))
+    assert (pools.answered, pools.missed) == (3, 0)

@@ -54,3 +54,15 @@ def test_good_values_are_converted(tmp_path: Path, body: str, field: str, expect
 
 def test_the_default_config_states_the_defaults(default_toml_path: Path) -> None:
     assert load_runtime_config(default_toml_path) == RuntimeConfig()
+
+
+@pytest.mark.parametrize("change", [{"plan_budget": -1.0}, {"radius": 0.0}, {"k": 0},
+                                    {"servo_stiffness": -1.0}, {"mode": "bogus"},
+                                    {"joint_speed": math.nan}])
+def test_a_runtime_config_made_in_code_is_checked_as_a_file_s(change: dict[str, Any]) -> None:
+    """The same declarations bound a RuntimeConfig built in code: one clear error, named by
+    its attribute, instead of a stabiliser that misbehaves later."""
+    (name,) = change
+    with pytest.raises(ConfigError, match=f"runtime.{name}"):
+        RuntimeConfig(**change)
+    assert RuntimeConfig().k >= 1  # the defaults pass

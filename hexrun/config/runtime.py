@@ -19,6 +19,7 @@ from hexrun.config.param import (
     BOOLEAN,
     INTEGER,
     STRING,
+    check_params,
     divided,
     keys_of,
     param,
@@ -146,6 +147,9 @@ class RuntimeConfig:
     recovery_tilt_paths: int = param(
         "recovery_tilt_paths", "... executed paths in a row leaving the body tilted beyond "
         "Theta by more than the legs explain", lo=1, hi=10_000_000, default=2, **_COUNT)
+
+    def __post_init__(self) -> None:
+        check_params("runtime", self, RUNTIME_PARAMS)  # a config made in code, as a file's
 
 
 RUNTIME_PARAMS = params_of(RuntimeConfig)
