@@ -86,6 +86,7 @@ def test_what_the_widest_radius_holds_is_taken_when_it_holds_fewer_than_k(
     got = _take(walk, log, q, 4)
     assert _rows(points, got[:2]) == [0, 1]  # within 8 r, nearest first
     assert _rows(points, got[2:]) == [0, 1]  # the next round: the same again
+    assert len(log.of("list_exhausted")) == 1  # rounds go on without a new exhaustion
     far = _cloud(q, [8.5 * R, 20 * R], seed=3)
     walk, log = _walk(cache, far)
     assert walk.next(0.0, q, log) is None  # nothing within 8 r: nothing to try
