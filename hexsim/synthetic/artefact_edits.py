@@ -53,7 +53,7 @@ def attribute_value(draw: Draw) -> tuple[str, Any]:
     if kind == 10:
         return "deep JSON", pick(draw, ("[", "{\"a\":")) * draw.integer(1000, 100_000)
     if kind == 11:
-        return "JSON", pick(draw, ('{"a":', "[]", "{}", "null", '["lf","lf"]', "[1,2,3]",
+        return "JSON", pick(draw, ('{"a":', "[]", "{}", "null", '["x","x"]', "[1,2,3]",
                                    '"s"', "NaN", "1e999", '["a\\nb"]', "[\n1\n]"))
     if kind == 12:
         return "small type", pick(draw, (np.float32(1.5), np.int8(3), np.uint64(2**64 - 1),
