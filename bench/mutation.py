@@ -178,7 +178,10 @@ def main(out: OutOption = OUT,
              help="A target of bench/mutation_targets.toml (repeat; default: all).")] = None,
          sample: Annotated[int | None, typer.Option(
              min=1, help="A seeded sample of this many plausible mutants per module.")] = None,
-         seed: Annotated[int, typer.Option(help="The sample's seed.")] = 0) -> None:
+         seed: Annotated[int, typer.Option(help="The sample's seed.")] = 0,
+         merge: Annotated[bool, typer.Option(
+             "--merge", help="Keep the other modules of OUT/mutation.json (same sample and "
+             "seed): re-run only the modules whose tests changed.")] = False) -> None:
     targets = tomllib.loads(TARGETS.read_text(encoding="utf-8"))["target"]
     names = module or sorted(targets)
     unknown = [n for n in names if n not in targets]
@@ -197,6 +200,13 @@ def main(out: OutOption = OUT,
             print(f"{name:14s} {r['mutants']:4d} mutants  killed {r['killed']:4d}  crashed "
                   f"{r['crashed']:3d}  survived {r['survived']:3d}  equivalent "
                   f"{r['equivalent']:3d}  score {score}  ({r['seconds']:.0f} s)", flush=True)
+    earlier = out / "mutation.json"
+    if merge and earlier.exists():
+        old = json.loads(earlier.read_text(encoding="utf-8"))
+        if (old.get("sample"), old.get("seed")) != (sample, seed):
+            raise typer.BadParameter(f"{earlier} holds another sample or seed",
+                                     param_hint="--merge")
+        report = dict(sorted({**old["modules"], **report}.items()))
     caught = sum(r["killed"] + r["crashed"] for r in report.values())
     judged = caught + sum(r["survived"] for r in report.values())
     path = write_json(out, "mutation.json", {
