@@ -139,6 +139,7 @@ def _summary(streams: Any, feed: StabiliserFeed, events: list[dict[str, Any]],
                            "t_rec_s": None if r is None else r["t_rec_s"],
                            "attempts": None if r is None else r["attempts"]})
     faults = [e for e in events if e["event"] == "fault"]
+    start = _start_up(faults, detected)
     span = (imu_t[-1] - imu_t[0]) if len(imu_t) > 1 else math.nan
     return {
         "bag": str(streams.path), "format": streams.format, "topics": streams.topics,
@@ -152,9 +153,26 @@ def _summary(streams: Any, feed: StabiliserFeed, events: list[dict[str, Any]],
                         **{k: d[k] for k in ("by", "tracking_legs") if k in d}}
                        for d in detected],
         "recoveries": recoveries,
-        "faults": {"count": counts.get("fault", 0),
-                   "first": [{"t": f["t"], "reason": f["reason"]} for f in faults[:5]]},
+        "start_up": {"count": len(start), "until": start[-1]["t"] if start else None,
+                     "reasons": sorted({f["reason"] for f in start})},
+        "faults": {"count": counts.get("fault", 0) - len(start),
+                   "first": [{"t": f["t"], "reason": f["reason"]}
+                             for f in faults[len(start):len(start) + 5]]},
     }
+
+
+def _start_up(faults: list[dict[str, Any]],
+              detected: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The leading ``waiting for ...`` faults: the stabiliser has not yet had one sample of
+    each sensor, which is how every log starts (one sensor's first message comes first), not
+    a problem. They end at the first other fault or the first detection."""
+    first_detection = detected[0]["t"] if detected else float("inf")
+    start = []
+    for f in faults:
+        if not f["reason"].startswith("waiting for ") or f["t"] > first_detection:
+            break
+        start.append(f)
+    return start
 
 
 def format_summary(s: dict[str, Any]) -> str:
@@ -174,6 +192,10 @@ def format_summary(s: dict[str, Any]) -> str:
         lines.append(f"  detected at {d['t'] - t0:7.3f} s ({what}): {end}")
     if not s["detections"]:
         lines.append("  no detection")
+    w = s.get("start_up")
+    if w and w["count"]:
+        lines.append(f"  start-up: {' and '.join(w['reasons'])} until {w['until'] - t0:.3f} s "
+                     "(normal: hexrun judges once it has a sample of each sensor)")
     f = s["faults"]
     if f["count"]:
         lines.append(f"  {_plural(f['count'], 'fault')} (the first at "

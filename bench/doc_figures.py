@@ -1,0 +1,159 @@
+"""The figures README.md and docs/tutorial.md state, filled in from the committed outputs.
+
+Run: ``python bench/doc_figures.py [--out FOLDER]``: rewrites, in each document, every span
+``<!-- fig NAME -->...<!-- /fig -->`` with the figure NAME computed from its source (the
+benchmarks' JSON in ``bench/results/``, the committed plate protocol in
+``docs/experiment/summary.json``), and writes the documents into ``--out`` (default: in place).
+Each figure is declared once below with its source; a test checks that the committed
+documents are what this script makes of the committed sources, so a stated time, speed or
+count cannot drift from the run that measured it.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from _common import REPO, RESULTS, bench_app, write_text
+
+app = bench_app(__doc__)
+
+DOCUMENTS = ("README.md", "docs/tutorial.md")
+EXPERIMENT = REPO / "docs" / "experiment" / "summary.json"
+_SPAN = re.compile(r"(<!-- fig ([\w.]+) -->)(.*?)(<!-- /fig -->)", re.DOTALL)
+
+Sources = dict[str, Any]
+
+
+def _minutes(seconds: float) -> str:
+    """``45 s``, ``4.5 min``, ``14 min``."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60:.1f} min" if seconds < 600 else f"{seconds / 60:.0f} min"
+
+
+def _ratio(x: float, digits: int = 1) -> str:
+    return f"{x:.{digits}f}\N{MULTIPLICATION SIGN}"
+
+
+def _machine(m: dict[str, Any]) -> str:
+    return f"a {m['cpus']}-core {m['machine']} VM on {m['date'][:10]}"
+
+
+def _command(s: Sources, k: int) -> dict[str, Any]:
+    return next(r for r in s["setup"]["commands"] if r["command"] == k)
+
+
+def _tests(s: Sources) -> dict[str, Any]:
+    return _command(s, 2)["tests"]
+
+
+def _cluster_skips(s: Sources) -> int:
+    """Tests skipped for want of a Dask scheduler (``SKIPPED [N] file: reason``)."""
+    n = 0
+    for line in _tests(s)["skip_reasons"]:
+        if "scheduler" in line.lower():
+            found = re.match(r"SKIPPED \[(\d+)\]", line)
+            n += int(found.group(1)) if found else 1
+    return n
+
+
+def _build_row(s: Sources, checks: str, jobs: int, cold: bool = False) -> dict[str, Any]:
+    return next(r for r in s["build"]["rows"] if r["checks"] == checks and r["jobs"] == jobs
+                and r["cold_compile"] == cold)
+
+
+def _plate_table(s: Sources) -> str:
+    labels = {"none": "no stabilisation", "orientation": "orientation constraints only",
+              "tips": "tip constraints only", "both": "tip and orientation constraints",
+              "pid": "IMU levelling PID", "both+pid": "both + PID"}
+    e = s["experiment"]
+    lines = ["| condition | sigma roll / pitch | peak roll / pitch | rms tilt | t_rec (executed "
+             "paths) | detection: foot travel | topples |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for name in e["conditions_run"]:
+        c = e["conditions"][name]
+        rec = "-" if c["t_rec_s"] is None else \
+            f"{c['t_rec_s']:.2f} s ({c['executed_per_recovery']:.1f})"
+        travel = "-" if c["detect_travel_mm"] is None else f"{c['detect_travel_mm']:.0f} mm"
+        lines.append(f"| {labels.get(name, name)} | {c['sigma_roll_deg']:.2f}° / "
+                     f"{c['sigma_pitch_deg']:.2f}° | {c['peak_roll_deg']:.2f}° / "
+                     f"{c['peak_pitch_deg']:.2f}° | {c['rms_tilt_deg']:.2f}° | {rec} | {travel} | "
+                     f"{c['topples']}/{c['runs']} |")
+    lines.append("| paper: none → both | 4.97° → 1.45° / 5.67° → 2.06° | | | 0.52-1.49 s "
+                 "(1.0-1.6) | 30-60 mm (its cuboids) | |")  # the paper's Tables 1-5
+    return "\n\n" + "\n".join(lines) + "\n\n"  # blank lines: the table is its own block
+
+
+def _plate_runs(s: Sources) -> str:
+    e = s["experiment"]
+    return str(len(e["conditions_run"]) * len(e["legs"]) * e["trials"]
+               + len(e["plain_walk_s"]))
+
+
+FIGURES: dict[str, Callable[[Sources], str]] = {
+    # set-up (bench/setup_time.py -> bench/results/setup.json)
+    "setup.command1": lambda s: _minutes(_command(s, 1)["wall_s"]),
+    "setup.command2": lambda s: _minutes(_command(s, 2)["wall_s"]),
+    "setup.machine": lambda s: _machine(s["setup"]["machine"]),
+    "setup.passed": lambda s: f"{_tests(s)['counts'].get('passed', 0):,}",
+    "setup.skipped": lambda s: str(_tests(s)["counts"].get("skipped", 0)),
+    "setup.deselected": lambda s: str(_tests(s)["counts"].get("deselected", 0)),
+    "setup.cluster_skips": lambda s: str(_cluster_skips(s)),
+    # the build (bench/build.py -> bench/results/build.json)
+    "build.numpy_slowdown": lambda s: _ratio(_build_row(s, "numpy", 1)["total_s"]
+                                             / _build_row(s, "numba", 1)["total_s"], 0),
+    "build.cold_s": lambda s: f"{_build_row(s, 'numba', 2, cold=True)['process_wall_s']:.0f} s",
+    "build.warm_s": lambda s: f"{_build_row(s, 'numba', 2)['process_wall_s']:.0f} s",
+    "build.machine": lambda s: _machine(s["build"]["machine"]),
+    # the plate protocol (hexcache experiment -> docs/experiment/summary.json)
+    "plate.table": _plate_table,
+    "plate.runs": _plate_runs,
+    "plate.wall": lambda s: _minutes(s["experiment"]["wall_s"]),
+    "plate.jobs": lambda s: str(s["experiment"]["jobs"]),
+    "plate.ratio_roll": lambda s: _ratio(s["experiment"]["conditions"]["both"]["ratio_roll"]),
+    "plate.ratio_pitch": lambda s: _ratio(s["experiment"]["conditions"]["both"]["ratio_pitch"]),
+    "plate.plain_walk_s": lambda s: f"{max(s['experiment']['plain_walk_s'].values()):.0f} s",
+    "plate.t_rec": lambda s: f"{s['experiment']['conditions']['both']['t_rec_s']:.2f} s",
+    "plate.travel": lambda s: f"{s['experiment']['conditions']['both']['detect_travel_mm']:.0f} mm",
+}
+
+
+def load_sources(results: Path) -> Sources:
+    """Every JSON of ``results`` by its stem, and the plate protocol as ``experiment``."""
+    sources: Sources = {p.stem: json.loads(p.read_text(encoding="utf-8"))
+                        for p in sorted(results.glob("*.json"))}
+    sources["experiment"] = json.loads(EXPERIMENT.read_text(encoding="utf-8"))
+    return sources
+
+
+def fill(text: str, sources: Sources) -> str:
+    """``text`` with every figure span rewritten (an unknown name is an error)."""
+    def one(m: re.Match[str]) -> str:
+        name = m.group(2)
+        if name not in FIGURES:
+            raise KeyError(f"unknown figure {name!r}: declare it in bench/doc_figures.py")
+        return m.group(1) + FIGURES[name](sources) + m.group(4)
+    return _SPAN.sub(one, text)
+
+
+@app.command()
+def main(results: Annotated[Path, typer.Argument(help="The benchmarks' JSON folder.",
+                                                 file_okay=False)] = RESULTS,
+         out: Annotated[Path | None, typer.Option(
+             "--out", help="Folder to write the documents into (default: in place).",
+             file_okay=False)] = None) -> None:
+    sources = load_sources(results)
+    for doc in DOCUMENTS:
+        text = fill((REPO / doc).read_text(encoding="utf-8"), sources)
+        target = REPO / doc if out is None else Path(out) / doc
+        write_text(target.parent, target.name, text)
+        typer.echo(f"-> {target}")
+
+
+if __name__ == "__main__":
+    app()
