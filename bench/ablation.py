@@ -4,13 +4,14 @@ Condition ``both`` (and ``both+pid`` for the full set) on a scenario of the libr
 with each of hexrun's extensions and deviations switched off in turn (docs/runtime.md):
 early detection by the cycle tracker, the central candidate order (and the slipped foot's
 lift in it), the step-out resume, and the straight segment before RRT-Connect; plus the
-paper's method with none of them. Trials 3 and 4 (seeds 1003-1004) are where the defaults
-were chosen (``--trials 3,4``); the reported protocol's trials are 0-2 (the default here).
+paper's method with none of them. The trials are the experiment's (protocol seed 1):
+``--stream reported`` (the default) runs the reported protocol's slips, ``--stream tuning``
+slips of the tuning stream, where parameters are chosen (hexsim.experiment.scenario.draws).
 
 Run::
 
     python bench/ablation.py [CONFIG ARTEFACT]     # plate, trials 0-2 (about 4 min)
-    python bench/ablation.py --scenario hole --trials 3,4
+    python bench/ablation.py --scenario hole --stream tuning
 
 It writes ``ablation_SCENARIO.json`` into ``--out`` (default ``artifacts/bench/``) and prints
 a markdown table.
@@ -40,7 +41,7 @@ from hexrun.model.robot import build_robot
 from hexsim.experiment import setup_for, world_from_config
 from hexsim.experiment.analysis.metrics import mean_finite, median_finite
 from hexsim.experiment.run.protocol import run_trials
-from hexsim.experiment.scenario.trial import Trial, trial_offset, trial_seed
+from hexsim.experiment.scenario.draws import draw_trial
 
 VARIANTS: list[tuple[str, dict[str, Any]]] = [
     ("hexrun (every extension)", {}),
@@ -70,6 +71,7 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
          conditions_: Annotated[str, typer.Option("--conditions",
                                                   help="E.g. both,both+pid.")] = "both",
          jobs: Annotated[int, typer.Option(help="Worker processes.")] = 2,
+         stream: Annotated[str, typer.Option(help="reported or tuning.")] = "reported",
          out: OutOption = OUT) -> None:
     trials = [int(t) for t in trials_.split(",")]
     conditions = conditions_.split(",")
@@ -81,8 +83,9 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
     setups = [replace(base, config=replace(config, runtime=replace(config.runtime, **changes)))
               for _, changes in VARIANTS]
     stride = base.scale.stride
-    runs = [(v, Trial(leg, c, trial=k, seed=trial_seed(k), offset=trial_offset(k, stride)))
-            for v in range(len(VARIANTS)) for c in conditions for leg in config.robot.legs
+    legs = base.robot.model.leg_names
+    runs = [(v, draw_trial(stream, 1, i, k, leg, c, stride, base.scenario))
+            for v in range(len(VARIANTS)) for c in conditions for i, leg in enumerate(legs)
             for k in trials]
     outcomes, _ = run_trials(setups, runs, jobs)
     print("| variant | condition | sigma roll / pitch | peak roll / pitch | rms tilt | t_rec | "
@@ -104,7 +107,7 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
                   f"{m['executed_per_recovery']:.2f} / {m['attempts_per_recovery']:.2f} | "
                   f"{m['tilt_at_resume_deg']:.2f} | {travel:.0f} mm |", flush=True)
     path = write_json(out, f"ablation_{scenario}.json", {
-        "what": f"scenario {scenario}, trials {trials}, conditions {conditions}, every "
+        "what": f"scenario {scenario}, {stream} trials {trials}, conditions {conditions}, every "
                 "leg; means over runs (detection travel: median)",
         "machine": machine(), "rows": rows})
     print(f"-> {path}")

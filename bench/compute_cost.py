@@ -3,8 +3,8 @@
 The experiment's compute-time model (``hexsim.control.controller.ComputeModel``, kind
 ``work``) charges each call a fixed cost by kind (a joint sample, an IMU sample) and a
 planning attempt a fixed cost plus a cost per state the validity rule checked. This script
-measures them: it runs slip episodes of condition ``both`` (plate scenario, every leg, trial
-3, the tuning trial) with the stabiliser's calls timed, then takes the median of the calls
+measures them: it runs slip episodes of condition ``both`` (plate scenario, every leg, the
+tuning stream's first trial) with the stabiliser's calls timed, then takes the median of the calls
 without planning per kind, and fits the attempts' time (median of time minus a per-state
 slope, the slope by least absolute deviations over a grid). Run it on a quiet machine::
 
@@ -37,8 +37,8 @@ import hexrun.stabiliser as stabiliser
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
-from hexsim.experiment import Trial, run_episode, setup_for
-from hexsim.experiment.scenario.trial import trial_offset, trial_seed
+from hexsim.experiment import run_episode, setup_for
+from hexsim.experiment.scenario.draws import draw_trial
 
 CALLS: dict[str, list[tuple[float, int, int]]] = {"on_joints": [], "on_imu": []}
 
@@ -68,9 +68,10 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
     setup = setup_for(config, build_robot(config), load(artefact)).with_footholds()
     for name in CALLS:
         setattr(stabiliser.Stabiliser, name, _timed(name))
-    for leg in config.robot.legs:
-        run_episode(setup, Trial(leg, "both", trial=3, seed=trial_seed(3),
-                                 offset=trial_offset(3, setup.scale.stride)))
+    legs = setup.robot.model.leg_names
+    for i, leg in enumerate(legs):
+        run_episode(setup, draw_trial("tuning", 1, i, 0, leg, "both", setup.scale.stride,
+                                      setup.scenario))
     plain = {name: statistics.median(dt for dt, a, _ in v if not a) for name, v in CALLS.items()}
     att = np.array([(dt, s) for v in CALLS.values() for dt, a, s in v if a], dtype=float)
     best = (np.inf, 0.0, 0.0)

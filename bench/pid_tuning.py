@@ -27,13 +27,14 @@ from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.control import PidConfig
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
+from hexsim.experiment.scenario.draws import plain_seed
 
 BIAS = (math.radians(3.0), math.radians(3.0))
 WALK_S = 8.0
 
 
 def measure(setup: Setup, pid: PidConfig, condition: str = "pid") -> tuple[float, np.ndarray]:
-    ep = run_episode(replace(setup, pid=pid), Trial(None, condition, seed=1000),
+    ep = run_episode(replace(setup, pid=pid), Trial(None, condition, seed=plain_seed("tuning", 1)),
                      duration_s=WALK_S)
     t, rp = ep.truth[:, 0] - ep.t_walk, np.degrees(np.abs(ep.truth[:, 1:]))
     first = (t >= 0) & (t < 4.0)

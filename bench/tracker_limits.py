@@ -6,11 +6,12 @@ limits must sit above what plain walking gives and below what a slip gives, so t
 chosen here without the stabiliser acting (condition ``none``; the tracker is replayed on
 the joint samples the controller received):
 
-- plain floor, the modelled sensors (seeds 2000-2003) and three times their noise (seeds
-  2004-2007), 60 s each: the largest and the 99.9th percentile of the travel and speed the
-  tracker reports once armed;
-- slips: the plate scenario, every leg, the tuning trials 3-4 (not the reported trials
-  0-2): for each candidate pair of limits, the foot's true travel in the world (from its
+- plain floor, the modelled sensors (the tuning stream's plain-walk seeds of protocol seeds
+  1-4) and three times their noise (seeds 5-8), 60 s each: the largest and the 99.9th
+  percentile of the travel and speed the tracker reports once armed;
+- slips: the plate scenario, every leg, trials 0-1 of the tuning stream (drawn like the
+  reported protocol's, never one of its slips: hexsim.experiment.scenario.draws): for each
+  candidate pair of limits, the foot's true travel in the world (from its
   touchdown on the plate) at the first flagged sample, and the runs never flagged.
 
 Run: ``python bench/tracker_limits.py [CONFIG ARTEFACT] [--jobs 2] [--out FOLDER]`` (about
@@ -42,12 +43,13 @@ from hexrun.cycle import cycle_sample_dt
 from hexrun.detect.tracker import CycleTracker
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Setup, Trial, run_episode, setup_for
-from hexsim.experiment.scenario.trial import trial_offset, trial_seed
+from hexsim.experiment.scenario.draws import draw_trial, plain_seed
 from hexsim.world.sensors import JointSample
 
 PLAIN_S = 60.0
-PLAIN_SEEDS = {1.0: (2000, 2001, 2002, 2003), 3.0: (2004, 2005, 2006, 2007)}
-TUNING_TRIALS = (3, 4)
+PLAIN_SEEDS = {noise: tuple(plain_seed("tuning", s) for s in seeds)
+               for noise, seeds in ((1.0, (1, 2, 3, 4)), (3.0, (5, 6, 7, 8)))}
+TUNING_TRIALS = (0, 1)  # of the tuning stream (never a reported slip)
 CANDIDATES = ((15.0, 200.0), (20.0, 250.0), (25.0, 300.0), (30.0, 400.0))  # [mm], [mm/s]
 _SETUP: Setup | None = None
 
@@ -94,9 +96,10 @@ def _slip(args: tuple[str, int]) -> dict:
     leg, k = args
     setup = _SETUP
     assert setup is not None
-    ep = run_episode(setup, Trial(leg, "none", trial=k, seed=trial_seed(k),
-                                  offset=trial_offset(k, setup.scale.stride)),
-                     record_streams=True)
+    legs = setup.robot.model.leg_names
+    trial = draw_trial("tuning", 1, legs.index(leg), k, leg, "none", setup.scale.stride,
+                       setup.scenario)
+    ep = run_episode(setup, trial, record_streams=True)
     a = _replay(setup, ep.streams)
     i0 = int(np.searchsorted(ep.tick_t, ep.t_onset))
     out = {"leg": leg, "trial": k, "t_onset_s": ep.t_onset}
@@ -146,7 +149,7 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
                 1 for p in plain if p["noise"] == n
                 and (p["travel_max_mm"] > travel or p["speed_max_mm_s"] > speed))
                 for n in PLAIN_SEEDS}}
-    payload = {"what": __doc__.split("\n\n")[0], "machine": machine(),
+    payload = {"what": __doc__.split("\n\n")[0], "machine": machine(), "stream": "tuning",
                "configured": {"track_travel_mm": config.runtime.track_travel * 1e3,
                               "track_speed_mm_s": config.runtime.track_speed * 1e3,
                               "track_rate_samples": config.runtime.track_rate_samples},

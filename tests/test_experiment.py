@@ -395,9 +395,26 @@ def test_protocol_lists_every_run() -> None:
     p = Protocol(legs=("lf", "rr"), trials=2, conditions=("none", "both", "pid"))
     runs = p.runs(stride=0.5)
     assert len(runs) == 2 * 2 * 3 + 1  # + one plain-floor walk for the stabiliser condition
-    assert {r.seed for r in runs if r.leg == "lf"} == {1000, 1001}
-    assert {r.offset for r in runs if r.leg == "lf"} == {(0.0, 0.0), (0.05, -0.05)}  # [m]
+    slips = {(r.leg, r.trial): {(r.seed, r.offset, r.touchdown, r.friction)}
+             for r in runs if r.leg is not None}
+    for r in runs:  # every condition runs the same slip of a (leg, trial)
+        if r.leg is not None:
+            slips[r.leg, r.trial].add((r.seed, r.offset, r.touchdown, r.friction))
+    assert all(len(v) == 1 for v in slips.values())
+    drawn = [next(iter(v)) for v in slips.values()]
+    assert len({d[0] for d in drawn}) == 4 and len({d[1] for d in drawn}) == 4  # all differ
+    assert all(max(map(abs, d[1])) <= 0.05 for d in drawn)  # within 0.1 stride [m]
+    assert all(d[2] in (1, 2) for d in drawn)  # the scenario's landing or the next
+    assert all(0.025 <= d[3] <= 0.1 for d in drawn)  # the plate's 0.05 x [0.5, 2]
     assert sum(r.record_frames for r in runs) == 2  # lf trial 0, none and both
+    # a leg's slips do not depend on the other legs run, and the tuning stream's differ
+    alone = Protocol(legs=("rr",), trials=2, conditions=("none",)).runs(0.5, ("lf", "rr"))
+    assert [r.offset for r in alone if r.leg] == \
+        [r.offset for r in runs if r.leg == "rr" and r.condition == "none"]
+    tuning = Protocol(legs=("lf", "rr"), trials=2, conditions=("none",), stream="tuning")
+    assert not {r.offset for r in tuning.runs(0.5) if r.leg} & {d[1] for d in drawn}
+    with pytest.raises(ConfigError, match=r"experiment\.stream"):
+        Protocol(legs=("lf",), stream="test")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match=r"experiment\.conditions"):
         Protocol(legs=("lf",), conditions=("stabilise",))
     with pytest.raises(ConfigError, match=r"experiment\.window_s"):
@@ -523,6 +540,10 @@ def test_targets_need_every_metric_and_axis_below_the_pid() -> None:
     assert not t["better_than_pid"]  # the PID's peak pitch is lower
     out["conditions"]["pid"]["peak_pitch_deg"] = 3.0
     assert targets(out, {"lf": 0.4}, ["none", "both", "pid"])["better_than_pid"]
+    assert targets(out, {"lf": 0.4}, ["none", "both", "pid"])["zero_false_detections"]
+    both["early_detections"] = 1  # a detection before anything slid
+    assert not targets(out, {"lf": 0.4}, ["none", "both", "pid"])["zero_false_detections"]
+    both["early_detections"] = 0
     out["false_detections"]["pid"] = 1
     assert not targets(out, {"lf": 0.4}, ["none", "both", "pid"])["zero_false_detections"]
     assert targets({"conditions": {"both": both}, "false_detections": {}}, {}, ["both"]) == {}

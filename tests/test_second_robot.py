@@ -167,16 +167,21 @@ def test_quick_experiment_slip_lands_on_time_is_detected_and_recovered(
 
 def test_every_trial_offset_keeps_the_previous_landing_off_the_plate(
         second_toml: Path, second_artefact: Path) -> None:
-    """The protocol's trials 1 and 2 move the plate along and across (by a tenth of this
-    robot's stride); the foot still first touches it at the intended landing."""
+    """The protocol's trials move the plate along and across (within a tenth of this
+    robot's stride) and pick the landing; the placement rule keeps every other foot off
+    it, so the foot first touches it at the intended landing."""
     setup = make_setup(second_toml, second_artefact)
-    gait, touchdown = setup.gait, setup.scenario.touchdown
+    gait = setup.gait
     protocol = Protocol(legs=("leg_a",), trials=3, conditions=("none",), plain_walk=False)
-    for trial in protocol.runs(setup.scale.stride)[1:]:  # type: ignore[union-attr]
-        assert max(map(abs, trial.offset)) > 0.005  # a real offset: 7 mm on this robot
+    trials = protocol.runs(setup.scale.stride, setup.robot.model.leg_names,  # type: ignore
+                           setup.placement_problem)
+    assert len({t.offset for t in trials}) == 3  # three different slips
+    for trial in trials:
+        assert max(map(abs, trial.offset)) <= 0.1 * setup.scale.stride + 1e-12  # type: ignore
         ep = run_episode(setup, trial)
         t_onset = ep.t_onset - ep.t_walk
-        assert abs(t_onset - gait.landing_time("leg_a", touchdown)) < ONSET_TOL_S, trial
+        assert trial.touchdown is not None
+        assert abs(t_onset - gait.landing_time("leg_a", trial.touchdown)) < ONSET_TOL_S, trial
 
 
 @pytest.mark.slow

@@ -145,6 +145,16 @@ def foot_travel(tick_t: np.ndarray, xy: np.ndarray, t_from: float, t_to: float) 
     return float(np.linalg.norm(np.asarray(xy)[j] - np.asarray(xy)[i]))
 
 
+EARLY_DETECTION_S = 0.05
+"""A slip run's first detection more than this before the event's onset [s] is a false
+detection: nothing had slid yet (the sensors' and the onset rule's timing are finer)."""
+
+
+def is_early(t_detect_from_onset: float) -> bool:
+    """Whether a first detection at ``t_detect_from_onset`` [s] (NaN: none) was false."""
+    return math.isfinite(t_detect_from_onset) and t_detect_from_onset < -EARLY_DETECTION_S
+
+
 def count_events(events: Iterable[dict[str, Any]], name: str = "detected") -> int:
     """How many events of one kind (default: slip detections) a log holds."""
     return sum(1 for e in events if e.get("event") == name)

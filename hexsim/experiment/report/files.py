@@ -89,7 +89,8 @@ def load_result(folder: Path) -> ExperimentResult:
         sc["size"] = tuple(sc["size"])
     protocol = Protocol(legs=tuple(s["legs"]), trials=int(s["trials"]),
                         conditions=tuple(s["conditions_run"]), jobs=int(s["jobs"]),
-                        scenario=Scenario(**sc), timing=Timing(**s["timing"]))
+                        scenario=Scenario(**sc), timing=Timing(**s["timing"]),
+                        stream=s.get("stream", "reported"), seed=int(s.get("seed", 1)))
     traces = np.load(folder / "traces.npz")
 
     def typed(row: dict[str, str]) -> dict[str, Any]:

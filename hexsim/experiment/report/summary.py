@@ -1,6 +1,6 @@
 """An experiment's numbers over legs: per-leg means of a metric, and the summary per condition
-(means over legs, ratios to no stabilisation, the efficacy targets) written to
-``summary.json``."""
+(means over legs, ratios to no stabilisation, the efficacy targets, and the headline
+figures' 95% intervals paired by slip) written to ``summary.json``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from dataclasses import asdict
 from typing import Any
 
 from hexsim.control.controller import STABILISER_CONDITIONS
+from hexsim.experiment.analysis.bootstrap import intervals
 from hexsim.experiment.analysis.metrics import mean_finite, median_finite, percentile_finite
 from hexsim.experiment.analysis.paper import PAPER_TREC_MAX_BOTH
 from hexsim.experiment.run.protocol import ExperimentResult
@@ -33,6 +34,7 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
                            "leg_positions": dict(result.leg_positions),
                            "conditions_run": list(conds), "trials": result.protocol.trials,
                            "jobs": result.protocol.jobs, "wall_s": result.wall_s,
+                           "stream": result.protocol.stream, "seed": result.protocol.seed,
                            "scenario": asdict(result.protocol.scenario),
                            "timing": asdict(result.protocol.timing)}
     for c in conds:
@@ -52,6 +54,10 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
         sig["unrecovered"] = int(sum(int(r["unrecovered"]) for r in cr))
         sig["runs"] = len(cr)
         sig["runs_with_detection"] = int(sum(1 for r in cr if int(r["detections"]) > 0))
+        sig["early_detections"] = int(sum(int(r.get("early_detection", 0)) for r in cr))
+        sig["redraws"] = int(sum(int(r.get("redraws", 0)) for r in cr))
+        sig["runs_without_onset"] = int(sum(1 for r in cr
+                                            if not math.isfinite(float(r["t_onset_s"]))))
         out["conditions"][c] = sig
     plain = {r["condition"]: r for r in result.plain_rows}
     out["false_detections"] = {c: int(r["false_detections"]) for c, r in plain.items()}
@@ -62,6 +68,7 @@ def summary(result: ExperimentResult) -> dict[str, Any]:
             for axis in ("roll", "pitch"):
                 b, v = base[f"sigma_{axis}_deg"], s[f"sigma_{axis}_deg"]
                 s[f"ratio_{axis}"] = b / v if v and math.isfinite(b) and v > 0 else math.nan
+    out["intervals"] = intervals(rows, conds)
     out["targets"] = targets(out, per_leg(rows, "both", "t_rec_s"), conds)
     return out
 
@@ -90,7 +97,9 @@ def targets(out: dict[str, Any], trec_per_leg: dict[str, float],
         "detect_travel_20mm": bool(math.isfinite(both["detect_travel_mm"])
                                    and both["detect_travel_mm"] <= 20.0),
         "no_topples_with_stabilisation": stab_topples == 0,
-        "zero_false_detections": bool(false and all(v == 0 for v in false.values())),
+        "zero_false_detections": bool(false and all(v == 0 for v in false.values())
+                                      and not any(c[k].get("early_detections", 0) for k in conds
+                                                  if k in STABILISER_CONDITIONS)),
     }
     if pid is not None:
         keys = ("sigma_roll_deg", "sigma_pitch_deg", "peak_roll_deg", "peak_pitch_deg",

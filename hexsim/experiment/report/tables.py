@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from hexsim.control.controller import STABILISER_CONDITIONS
-from hexsim.experiment.analysis.metrics import mean_finite
+from hexsim.experiment.analysis.metrics import EARLY_DETECTION_S, mean_finite
 from hexsim.experiment.analysis.paper import PAPER_SIGMA, PAPER_TREC
 from hexsim.experiment.report.summary import per_leg, summary
 from hexsim.experiment.run.protocol import ExperimentResult
@@ -114,6 +114,30 @@ def summary_table(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def interval_table(iv: dict[str, Any]) -> str:
+    """The headline figures' means over slips with their 95% intervals, paired by slip:
+    sigma, the ratio of none's sigma to this condition's, rms tilt and its difference to the
+    PID (below 0: better than the PID)."""
+    def ci(d: dict[str, Any] | None, unit: str = "°", digits: int = 2) -> str:
+        if not d:
+            return "-"
+        lo, hi = d["ci"]
+        return f"{_f(d['mean'], unit, digits)} [{_f(lo, '', digits)}, {_f(hi, '', digits)}]"
+
+    lines = [f"{iv.get('slips', 0)} slips, each under every condition; {iv['level']:.0%} "
+             f"percentile-bootstrap intervals ({iv['resamples']} resamples of slips, the same "
+             "for every condition).", "",
+             "| Condition | sigma roll | sigma pitch | ratio roll (none / this) | ratio pitch "
+             "| rms tilt | rms tilt minus PID |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for c, d in iv["conditions"].items():
+        lines.append(f"| {CONDITION_TITLES[c]} | {ci(d.get('sigma_roll_deg'))} | "
+                     f"{ci(d.get('sigma_pitch_deg'))} | {ci(d.get('ratio_roll'), 'x')} | "
+                     f"{ci(d.get('ratio_pitch'), 'x')} | {ci(d.get('rms_tilt_deg'))} | "
+                     f"{ci(d.get('rms_tilt_deg_minus_pid'))} |")
+    return "\n".join(lines)
+
+
 def tables_markdown(result: ExperimentResult) -> str:
     """All tables of an experiment as one markdown document."""
     rows, legs, conds = result.slip_rows, result.protocol.legs, result.protocol.conditions
@@ -124,6 +148,17 @@ def tables_markdown(result: ExperimentResult) -> str:
              f"wall time {result.wall_s:.0f} s on {result.protocol.jobs} process(es). "
              "Angles are the simulator's true roll and pitch over the metrics window "
              "(docs/experiments.md).", "", "## Summary (means over legs)", "", summary_table(s)]
+    parts += ["", "## Headline figures with 95% intervals (paired by slip)", "",
+              interval_table(s["intervals"])]
+    early = {c: v["early_detections"] for c, v in s["conditions"].items()
+             if v["early_detections"]}
+    missing = sum(v["runs_without_onset"] for v in s["conditions"].values())
+    parts += ["", f"Detections more than {EARLY_DETECTION_S * 1e3:.0f} ms before the event's "
+                  "onset (counted as false): "
+                  f"{', '.join(f'{c} {n}' for c, n in early.items()) or 'none'}. Runs whose "
+                  f"event never started: {missing}. Draws refused by the placement rule (another "
+                  "foot would have met the event first): "
+                  f"{max((v['redraws'] for v in s['conditions'].values()), default=0)}."]
     if s["targets"]:
         parts += ["", "Targets (efficacy issue, docs/results.md): " + ", ".join(
             f"{k.replace('_', ' ')}: {'yes' if v else '**no**'}" for k, v in s["targets"].items())]

@@ -10,7 +10,7 @@ import contextlib
 import multiprocessing as mp
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -26,9 +26,16 @@ from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.control.executor import ExecutorConfig
 from hexsim.experiment.run.rows import plain_row, slip_row, traces_of
 from hexsim.experiment.run.runner import Setup, run_episode
+from hexsim.experiment.scenario.draws import (
+    STREAMS,
+    Accept,
+    Stream,
+    plain_seed,
+    protocol_trials,
+)
 from hexsim.experiment.scenario.event import Scenario, Timing
 from hexsim.experiment.scenario.legs import leg_positions
-from hexsim.experiment.scenario.trial import Trial, trial_offset, trial_seed
+from hexsim.experiment.scenario.trial import Trial
 from hexsim.experiment.settings import world_from_config
 
 FRAME_CONDITIONS = ("none", "both")
@@ -41,11 +48,14 @@ class Protocol:
 
     Attributes:
         legs: slipping legs, in table order.
-        trials: trials per leg and condition.
+        trials: trials per leg and condition: each a slip of its own, drawn from
+            ``stream`` (:mod:`~hexsim.experiment.scenario.draws`).
         conditions: conditions (subset of :data:`~hexsim.control.controller.CONDITIONS`).
         plain_walk: also walk on plain floor per stabiliser condition (false detections).
         jobs: worker processes.
         scenario: the event. timing: the experiment's clock.
+        stream: ``reported`` for results, ``tuning`` for choosing parameters.
+        seed: the protocol's seed within its stream.
     """
 
     legs: tuple[str, ...]
@@ -55,6 +65,8 @@ class Protocol:
     jobs: int = 2
     scenario: Scenario = field(default_factory=Scenario)
     timing: Timing = field(default_factory=Timing)
+    stream: Stream = "reported"
+    seed: int = 1
 
     def __post_init__(self) -> None:
         bad = [c for c in self.conditions if c not in CONDITIONS]
@@ -65,17 +77,26 @@ class Protocol:
             raise ConfigError("experiment.trials", self.trials, "an integer >= 1")
         if not (isinstance(self.jobs, int) and self.jobs >= 1):
             raise ConfigError("experiment.jobs", self.jobs, "an integer >= 1")
+        if self.stream not in STREAMS:
+            raise ConfigError("experiment.stream", self.stream, f"one of {', '.join(STREAMS)}")
+        if not (isinstance(self.seed, int) and 0 <= self.seed < 2**31):
+            raise ConfigError("experiment.seed", self.seed, "an integer in [0, 2^31)")
 
-    def runs(self, stride: float) -> list[Trial]:
-        """Every run: slip runs (leg-major) then the plain-floor walks; the first leg's
-        trial 0 records frames under :data:`FRAME_CONDITIONS`. The trial offsets are scaled
-        by the robot's ``stride`` [m] (:func:`~hexsim.experiment.scenario.trial.trial_offset`)."""
-        out = [Trial(leg, cond, trial=k, seed=trial_seed(k), offset=trial_offset(k, stride),
-                     record_frames=(leg == self.legs[0] and k == 0
-                                    and cond in FRAME_CONDITIONS))
-               for leg in self.legs for k in range(self.trials) for cond in self.conditions]
+    def runs(self, stride: float, all_legs: Sequence[str] | None = None,
+             accept: Accept | None = None) -> list[Trial]:
+        """Every run: slip runs (leg-major; trial k of a leg is the same slip under every
+        condition, drawn for a robot whose landings are ``stride`` [m] apart and whose legs,
+        in order, are ``all_legs`` (default: this protocol's), drawn again until ``accept``
+        passes it), then the plain-floor walks. The first leg's first trial records frames
+        under :data:`FRAME_CONDITIONS`."""
+        out = [replace(t, record_frames=(t.leg == self.legs[0] and t.trial == 0
+                                         and t.condition in FRAME_CONDITIONS))
+               for t in protocol_trials(self.stream, self.seed, self.legs,
+                                        all_legs or self.legs, self.trials, self.conditions,
+                                        stride, self.scenario, accept)]
         if self.plain_walk:
-            out += [Trial(None, cond, seed=trial_seed(0)) for cond in self.conditions
+            seed = plain_seed(self.stream, self.seed)
+            out += [Trial(None, cond, seed=seed) for cond in self.conditions
                     if cond in STABILISER_CONDITIONS]
         return out
 
@@ -233,7 +254,8 @@ def run_protocol(setup: Setup, protocol: Protocol, *,
     setup = replace(setup, timing=protocol.timing)
     if setup.scale is None:  # footholds given without the robot's sizes
         setup = setup.with_footholds()
-    runs = protocol.runs(setup.scale.stride)  # type: ignore[union-attr]
+    runs = protocol.runs(setup.scale.stride, legs,  # type: ignore[union-attr]
+                         accept=setup.placement_problem)
     t0 = time.perf_counter()
     outcomes, frames = run_trials([setup], [(0, r) for r in runs], protocol.jobs,
                                   progress=progress, bags=bags, map_runs=map_runs)

@@ -1,10 +1,11 @@
-"""The randomised protocol: N slips drawn at random, each run under every condition. Slip ``i`` of
-seed ``S`` draws, from its own generator (``numpy.random.default_rng((S, i))``, so slip i is the
-same whatever N), a scenario of the library, a leg, which landing meets the event, the plate's
-(or patch's) friction, a placement offset and a scale of the sensor noise; the stabiliser and
-the sensors get seed ``S * 100_000 + i``. Every condition runs the same slip. The result is one
-row per (slip, condition) and the distributions per condition (:func:`distributions`): sigma,
-peak tilt, topple rate and t_rec percentiles."""
+"""The randomised protocol: N slips drawn at random, each run under every condition. Slip
+``i`` of seed ``S`` draws, from its own generator (key ``(S, i)`` of its stream,
+:mod:`~hexsim.experiment.scenario.draws`, so slip i is the same whatever N), a scenario of
+the library, a leg, which landing meets the event, the plate's (or patch's) friction, a
+placement offset and a scale of the sensor noise; the stabiliser and the sensors get seed
+``S * 100_000 + i`` (reported stream). Every condition runs the same slip. The result is one
+row per (slip, condition) and the distributions per condition (:func:`distributions`):
+sigma, peak tilt, topple rate and t_rec percentiles."""
 
 from __future__ import annotations
 
@@ -14,13 +15,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-import numpy as np
-
 from hexrun.errors import ConfigError
 from hexsim.control.controller import CONDITIONS
 from hexsim.experiment.analysis.metrics import mean_finite, percentile_finite
 from hexsim.experiment.run.protocol import Outcome, run_trials
 from hexsim.experiment.run.runner import Setup
+from hexsim.experiment.scenario.draws import STREAMS, Stream, redrawn, run_seed, stream_rng
 from hexsim.experiment.scenario.event import KINDS
 from hexsim.experiment.scenario.trial import Trial
 from hexsim.experiment.settings import World
@@ -41,6 +41,8 @@ class Randomised:
         scenarios: names of the scenarios drawn from (uniformly).
         conditions: every slip runs under each of these.
         jobs: worker processes.
+        stream: ``reported`` for results, ``tuning`` for choosing parameters
+            (:mod:`~hexsim.experiment.scenario.draws`).
     """
 
     n: int
@@ -48,6 +50,7 @@ class Randomised:
     scenarios: tuple[str, ...] = KINDS
     conditions: tuple[str, ...] = CONDITIONS
     jobs: int = 2
+    stream: Stream = "reported"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n, int) and self.n >= 1):
@@ -58,13 +61,29 @@ class Randomised:
         if bad or not self.conditions:
             raise ConfigError("experiment.conditions", list(self.conditions),
                               f"a non-empty list of {', '.join(CONDITIONS)}")
+        if self.stream not in STREAMS:
+            raise ConfigError("experiment.stream", self.stream, f"one of {', '.join(STREAMS)}")
         if not self.scenarios:
             raise ConfigError("experiment.scenario", [], "at least one scenario")
 
-    def draw(self, i: int, legs: Sequence[str], stride: float) -> tuple[str, Trial]:
+    def draw(self, i: int, legs: Sequence[str], stride: float,
+             accept: Callable[[str, Trial], str | None] | None = None) -> tuple[str, Trial]:
         """Slip ``i`` of a robot with these ``legs`` and ``stride`` [m]: its scenario's name
-        and its trial (condition ``none``; the protocol runs it under every condition)."""
-        rng = np.random.default_rng((self.seed, i))
+        and its trial (condition ``none``; the protocol runs it under every condition),
+        drawn again (from keys of its own) until ``accept(name, trial)`` passes it."""
+        names: dict[int, str] = {}
+
+        def one(attempt: int) -> Trial:
+            names[attempt], trial = self._draw(i, attempt, legs, stride)
+            return trial
+
+        trial = redrawn(one, None if accept is None else
+                        (lambda t: accept(names[t.redraws], t)), f"randomised slip {i}")
+        return names[trial.redraws], trial
+
+    def _draw(self, i: int, attempt: int, legs: Sequence[str],
+              stride: float) -> tuple[str, Trial]:
+        rng = stream_rng(self.stream, self.seed, i, *((attempt,) if attempt else ()))
         p = SLIP_PARAMETERS
         name = self.scenarios[int(rng.integers(len(self.scenarios)))]
         leg = legs[int(rng.integers(len(legs)))]
@@ -73,8 +92,9 @@ class Randomised:
         half = p["offset_strides"] * stride
         offset = tuple(float(v) for v in rng.uniform(-half, half, 2))
         noise = float(rng.uniform(*p["noise"]))
-        return name, Trial(leg, "none", trial=i, seed=self.seed * 100_000 + i,
-                           offset=offset, touchdown=touchdown, friction=friction, noise=noise)
+        seed = self.seed * 100_000 + i if self.stream == "reported" else run_seed(rng)
+        return name, Trial(leg, "none", trial=i, seed=seed, offset=offset, touchdown=touchdown,
+                           friction=friction, noise=noise, redraws=attempt)
 
 
 @dataclass
@@ -107,7 +127,8 @@ def run_randomised(setups: dict[str, Setup], protocol: Randomised, *,
     assert first.scale is not None
     runs, scenario_of = [], {}
     for i in range(protocol.n):
-        name, trial = protocol.draw(i, legs, first.scale.stride)
+        name, trial = protocol.draw(i, legs, first.scale.stride,
+                                    lambda n, t: setups[n].placement_problem(t))
         scenario_of[i] = name
         runs += [(names.index(name), replace(trial, condition=c)) for c in protocol.conditions]
     t0 = time.perf_counter()

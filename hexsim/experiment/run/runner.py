@@ -48,6 +48,7 @@ from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
+from hexsim.experiment.scenario.conflicts import event_conflicts
 from hexsim.experiment.scenario.event import Scenario, Timing
 from hexsim.experiment.scenario.placement import (
     Event,
@@ -82,7 +83,8 @@ class Setup:
         pid: the baseline's gains.
         executor: blend and settle times.
         footholds: (L, k, 2) measured footholds on the scenario's bare ground [m, world],
-            or None. scale: the robot's sizes (with the footholds).
+            or None. scale: the robot's sizes (with the footholds). start_xy: (L, 2) where
+            the feet stand when the walk starts [m, world] (with the footholds).
     """
 
     config: HexstabConfig
@@ -96,6 +98,7 @@ class Setup:
     executor: ExecutorConfig = field(default_factory=ExecutorConfig)
     footholds: np.ndarray | None = None
     scale: RobotScale | None = None
+    start_xy: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         """Refuse a cache built for another robot (its joint names) or another gait: the
@@ -124,9 +127,10 @@ class Setup:
         """This setup with the footholds measured on the scenario's bare ground
         (:func:`measure_footholds`, ``landings`` per leg) and the robot's sizes: what runs
         with an event need."""
-        footholds = measure_footholds(self, landings)
-        return replace(self, footholds=footholds,
-                       scale=robot_scale(self.robot, self.gait, footholds))
+        footholds, start = walk_footholds(self, landings)
+        radius = float(np.max(self.build_sim().foot_radius))
+        return replace(self, footholds=footholds, start_xy=start,
+                       scale=robot_scale(self.robot, self.gait, footholds, radius))
 
     @property
     def gait(self) -> TripodGait:
@@ -157,6 +161,17 @@ class Setup:
             raise ValueError("Setup.footholds is needed for runs with an event "
                              "(Setup.with_footholds)")
         return place_event(self.scenario, trial, self.gait, self.footholds, self.scale)
+
+    def placement_problem(self, trial: Trial) -> str | None:
+        """Why ``trial``'s event would meet a foot other than the one meant, or meet it
+        only partly; None when it is a clean test
+        (:func:`~hexsim.experiment.scenario.conflicts.event_conflicts`)."""
+        if trial.leg is None:
+            return None
+        n = self.scenario.touchdown if trial.touchdown is None else trial.touchdown
+        assert self.footholds is not None and self.scale is not None
+        return event_conflicts(self.event_for(trial), trial, n, self.gait, self.footholds,
+                               self.scale.foot_radius, self.start_xy)
 
 
 @dataclass
@@ -338,7 +353,14 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
 
 
 def measure_footholds(setup: Setup, landings: int | None = None) -> np.ndarray:
-    """Where every foot lands on plain floor without stabilisation: (L, k, 2) [m, world].
+    """Where every foot lands on plain floor without stabilisation: (L, k, 2) [m, world]
+    (:func:`walk_footholds`)."""
+    return walk_footholds(setup, landings)[0]
+
+
+def walk_footholds(setup: Setup, landings: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Where every foot lands on plain floor without stabilisation, (L, k, 2) [m, world],
+    and where the feet stand when the walk starts, (L, 2).
 
     One walk of condition ``none`` (seed 0) on the scenario's bare ground, long enough for
     ``landings`` landings per leg (default ``scenario.touchdown + 3``); each foothold is the
@@ -350,4 +372,5 @@ def measure_footholds(setup: Setup, landings: int | None = None) -> np.ndarray:
     legs = setup.robot.model.leg_names
     t_land = np.array([[ep.t_walk + gait.landing_time(leg, n) for n in range(k)]
                        for leg in legs])
-    return footholds_from_walk(ep.tick_t, ep.tips_xy, t_land)
+    start = ep.tips_xy[min(int(np.searchsorted(ep.tick_t, ep.t_walk)), len(ep.tick_t) - 1)]
+    return footholds_from_walk(ep.tick_t, ep.tips_xy, t_land), np.asarray(start)

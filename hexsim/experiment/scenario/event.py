@@ -19,6 +19,8 @@ from hexrun.errors import ConfigError
 from hexsim.control.controller import ComputeModel
 
 KINDS = ("plate", "ice", "hole", "push", "slope")
+FRICTION_KINDS = ("plate", "ice", "slope")
+"""The kinds whose event is a low-friction surface (its ``friction`` matters)."""
 """The kinds of event (docs/experiments.md, "The scenario library")."""
 ONSETS = {"plate": "the slipping foot first touches its plate",
           "ice": "either foot first touches its patch",

@@ -45,6 +45,7 @@ class RobotScale(NamedTuple):
         reach: mean horizontal distance from a hip to its nominal tip [m].
         lift: the gait's swing apex [m]. mass: the robot's mass [kg].
         hips: (L, 2) hip positions in B [m] (x forward, y left).
+        foot_radius: the largest foot sphere's radius [m] (0: not measured).
     """
 
     stride: float
@@ -52,6 +53,7 @@ class RobotScale(NamedTuple):
     lift: float
     mass: float
     hips: np.ndarray
+    foot_radius: float = 0.0
 
 
 class Push(NamedTuple):
@@ -82,8 +84,10 @@ class Event(NamedTuple):
     t_expected: float
 
 
-def robot_scale(robot: Robot, gait: TripodGait, footholds: np.ndarray) -> RobotScale:
-    """The sizes of ``robot`` walking ``gait``, with its measured ``footholds`` (L, k, 2)."""
+def robot_scale(robot: Robot, gait: TripodGait, footholds: np.ndarray,
+                foot_radius: float = 0.0) -> RobotScale:
+    """The sizes of ``robot`` walking ``gait``, with its measured ``footholds`` (L, k, 2)
+    and its feet's ``foot_radius`` [m]."""
     frames = robot.model.leg_frames(robot.q_nominal[None])
     hips = frames.p[0, :, 0, :2]  # (L, 2) first joint of each leg
     tips = robot.model.tips_in_body(robot.q_nominal)[:, :2]
@@ -91,7 +95,7 @@ def robot_scale(robot: Robot, gait: TripodGait, footholds: np.ndarray) -> RobotS
     steps = np.diff(footholds[..., 0], axis=1)  # (L, k-1) along the walk
     stride = float(np.mean(steps)) if steps.size else 2 * gait.config.step_length
     return RobotScale(stride, reach, float(gait.config.lift_height),
-                      float(robot.model.total_mass), hips)
+                      float(robot.model.total_mass), hips, float(foot_radius))
 
 
 def footholds_from_walk(times: np.ndarray, tips_xy: np.ndarray, t_land: np.ndarray,

@@ -1,9 +1,8 @@
 """One run of a protocol: a leg, a condition, a seed, and where the event lies. A :class:`Trial` is
 what differs between runs of one scenario: the leg that meets the event (None: a plain-floor
 walk), the condition, the seed of the sensor noise and the stabiliser, a small offset of the
-event from the measured foothold, and for the randomised protocol the landing, the friction and
-the sensor noise. The fixed protocol's trials 0, 1, 2 use :func:`trial_offset` and
-:func:`trial_seed`."""
+event from the measured foothold, the landing, the friction and (randomised protocol) the
+sensor noise; :mod:`~hexsim.experiment.scenario.draws` draws them."""
 
 from __future__ import annotations
 
@@ -27,6 +26,7 @@ class Trial:
         touchdown: which landing of the leg (None: the scenario's).
         friction: plate or patch friction (None: the scenario's) [-].
         noise: scale of the sensor noise (1: the configured noise) [-].
+        redraws: how many draws before this one were refused by the placement rule.
         record_frames: also record the full simulator state for rendering.
     """
 
@@ -38,6 +38,7 @@ class Trial:
     touchdown: int | None = None
     friction: float | None = None
     noise: float = 1.0
+    redraws: int = 0
     record_frames: bool = field(default=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -61,24 +62,3 @@ class Trial:
     def label(self) -> str:
         """A short name such as ``lf/both/1`` or ``plain/tips/0``."""
         return f"{self.leg or 'plain'}/{self.condition}/{self.trial}"
-
-
-TRIAL_OFFSETS = ((0.0, 0.0), (0.1, -0.1), (-0.1, 0.1), (0.1, 0.1), (-0.1, -0.1))
-"""Offsets of trials 0, 1, 2, ... (cycled) [strides], added to the event's placement: the
-foot lands up to a tenth of the robot's stride further along or across (11 mm on the
-default robot), which keeps its previous landing off the plate. Trials 0-2 are the reported
-protocol; 3-4 (with seeds 1003-1004) are where the stabiliser's parameters were chosen
-(docs/experiments.md)."""
-
-
-def trial_offset(trial: int, stride: float) -> tuple[float, float]:
-    """The offset of trial number ``trial`` [m] for a robot whose landings are ``stride``
-    [m] apart (:class:`~hexsim.experiment.scenario.placement.RobotScale`)."""
-    dx, dy = TRIAL_OFFSETS[trial % len(TRIAL_OFFSETS)]
-    return dx * stride, dy * stride
-
-
-def trial_seed(trial: int) -> int:
-    """The seed of trial number ``trial`` (the same for every leg and condition, so the
-    conditions of one trial see the same sensor noise until their controllers differ)."""
-    return 1000 + trial
