@@ -1,12 +1,14 @@
-"""The figures README.md and docs/tutorial.md state, filled in from the committed outputs.
+"""The figures README.md and the docs state, filled in from the committed outputs.
 
-Run: ``python bench/doc_figures.py [--out FOLDER]``: rewrites, in each document, every span
-``<!-- fig NAME -->...<!-- /fig -->`` with the figure NAME computed from its source (the
-benchmarks' JSON in ``bench/results/``, the committed plate protocol in
-``docs/experiment/summary.json``), and writes the documents into ``--out`` (default: in place).
-Each figure is declared once below with its source; a test checks that the committed
-documents are what this script makes of the committed sources, so a stated time, speed or
-count cannot drift from the run that measured it.
+Run: ``python bench/doc_figures.py [--out FOLDER] [--only DOC ...]``: rewrites, in each
+document (or only those named), every span ``<!-- fig NAME -->...<!-- /fig -->`` with the
+figure NAME computed from its source (the benchmarks' JSON in ``bench/results/``, the
+committed experiment outputs under ``docs/experiment/``), and writes the documents into
+``--out`` (default: in place). Each figure is declared once, here (README.md, the tutorial)
+or in ``bench/doc_figures_results.py`` (docs/results.md) and ``bench/doc_figures_world.py``
+(the other docs), with its source; a test checks that the committed documents are what this
+script makes of the committed sources, so a stated time, speed or count cannot drift from
+the run that measured it.
 """
 
 from __future__ import annotations
@@ -17,31 +19,22 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
+import doc_figures_results
+import doc_figures_world
 import typer
 from _common import REPO, RESULTS, bench_app, write_text
+from doc_figure_format import Sources, load_experiment
+from doc_figure_format import machine as _machine
+from doc_figure_format import minutes as _minutes
+from doc_figure_format import ratio as _ratio
 
 app = bench_app(__doc__)
 
-DOCUMENTS = ("README.md", "docs/tutorial.md")
-EXPERIMENT = REPO / "docs" / "experiment" / "summary.json"
+DOCUMENTS = ("README.md", "docs/tutorial.md", "docs/results.md", "docs/experiments.md",
+             "docs/reliability.md", "docs/cluster.md", "docs/bags.md", "docs/world.md",
+             "docs/frames.md", "docs/artefact-format.md")
+EXPERIMENT = REPO / "docs" / "experiment"
 _SPAN = re.compile(r"(<!-- fig ([\w.]+) -->)(.*?)(<!-- /fig -->)", re.DOTALL)
-
-Sources = dict[str, Any]
-
-
-def _minutes(seconds: float) -> str:
-    """``45 s``, ``4.5 min``, ``14 min``."""
-    if seconds < 90:
-        return f"{seconds:.0f} s"
-    return f"{seconds / 60:.1f} min" if seconds < 600 else f"{seconds / 60:.0f} min"
-
-
-def _ratio(x: float, digits: int = 1) -> str:
-    return f"{x:.{digits}f}\N{MULTIPLICATION SIGN}"
-
-
-def _machine(m: dict[str, Any]) -> str:
-    return f"a {m['cpus']}-core {m['machine']} VM on {m['date'][:10]}"
 
 
 def _command(s: Sources, k: int) -> dict[str, Any]:
@@ -121,13 +114,17 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
     "plate.t_rec": lambda s: f"{s['experiment']['conditions']['both']['t_rec_s']:.2f} s",
     "plate.travel": lambda s: f"{s['experiment']['conditions']['both']['detect_travel_mm']:.0f} mm",
 }
+for _table in (doc_figures_results.FIGURES, doc_figures_world.FIGURES):
+    assert not FIGURES.keys() & _table.keys(), "a figure is declared twice"
+    FIGURES.update(_table)
 
 
 def load_sources(results: Path) -> Sources:
-    """Every JSON of ``results`` by its stem, and the plate protocol as ``experiment``."""
+    """Every JSON of ``results`` by its stem, and the experiment outputs as
+    :func:`doc_figure_format.load_experiment` keys them (the plate protocol as ``experiment``)."""
     sources: Sources = {p.stem: json.loads(p.read_text(encoding="utf-8"))
                         for p in sorted(results.glob("*.json"))}
-    sources["experiment"] = json.loads(EXPERIMENT.read_text(encoding="utf-8"))
+    sources.update(load_experiment(EXPERIMENT))
     return sources
 
 
@@ -146,9 +143,16 @@ def main(results: Annotated[Path, typer.Argument(help="The benchmarks' JSON fold
                                                  file_okay=False)] = RESULTS,
          out: Annotated[Path | None, typer.Option(
              "--out", help="Folder to write the documents into (default: in place).",
-             file_okay=False)] = None) -> None:
+             file_okay=False)] = None,
+         only: Annotated[list[str] | None, typer.Option(
+             "--only", help="Only this document (repeatable), e.g. docs/results.md.")] = None
+         ) -> None:
+    unknown = sorted(set(only or ()) - set(DOCUMENTS))
+    if unknown:
+        raise typer.BadParameter(f"not a document with figures: {', '.join(unknown)}",
+                                 param_hint="--only")
     sources = load_sources(results)
-    for doc in DOCUMENTS:
+    for doc in only or DOCUMENTS:
         text = fill((REPO / doc).read_text(encoding="utf-8"), sources)
         target = REPO / doc if out is None else Path(out) / doc
         write_text(target.parent, target.name, text)
