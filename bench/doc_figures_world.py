@@ -97,6 +97,11 @@ def _compute_drift(s: Sources) -> str:
     return "; ".join(out) or "none"
 
 
+def _offset_m(s: Sources) -> float:
+    """Trial 1's offset along the walk in the plate protocol's rows [m]."""
+    return max(abs(float(r["offset_x_m"])) for r in s["experiment/runs.csv"] if r["trial"] == "1")
+
+
 def _rel(s: Sources, *keys: str) -> Any:
     v: Any = s["reliability"]
     for k in keys:
@@ -182,6 +187,10 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
         f" {s['compute_cost']['attempt_us'] / 1e3:.1f} ms and {s['compute_cost']['state_us']:.0f}"
         f" µs ({ran_on(s, 'compute_cost')})"),
     "exp.compute_drift": _compute_drift,
+    "exp.pid_gains": lambda s: (
+        f"Kp {s['pid_tuning']['chosen']['kp']:g}, Ki {s['pid_tuning']['chosen']['ki']:g} s⁻¹ "
+        "(`bench/results/pid_tuning.json`'s choice; it records no machine)"),
+    "exp.offset": lambda s: f"{_offset_m(s) * 1e3:.0f} mm",
     # reliability.md
     "rel.fuzz_run": lambda s: (
         f"`--fuzz {_rel(s, 'fuzz', 'cases')}`, seed {_rel(s, 'fuzz', 'seed')}, "
