@@ -71,18 +71,24 @@ def _summary_table(s: Sources, src: str) -> str:
     return _block(lines)
 
 
+def _per_scenario(header: list[str], row: Callable[[str, str], str]) -> str:
+    """A table with a row per scenario and condition of the library: ``row(name, condition)``
+    gives its cells after the first."""
+    return _block(header + [f"| {row(name, c_name)} |" for name in SCENARIOS
+                            for c_name in LIBRARY_CONDITIONS])
+
+
 def _library_table(s: Sources) -> str:
-    lines = ["| scenario | condition | sigma roll / pitch | peak roll / pitch | rms tilt | t_rec "
-             "| executed / planning per recovery | detection travel (median / p90) | topples |",
-             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for name in SCENARIOS:
-        for c_name in LIBRARY_CONDITIONS:
-            c = cond(s, lib(name), c_name)
-            lines.append(f"| {name} | {LABELS[c_name]} | {sigma(s, lib(name), c_name)} | "
-                         f"{pair(c['peak_roll_deg'], c['peak_pitch_deg'])} | "
-                         f"{fmt(c['rms_tilt_deg'])} | {_recovery_cells(c)} | {_travel(c)} | "
-                         f"{c['topples']}/{c['runs']} |")
-    return _block(lines)
+    def row(name: str, c_name: str) -> str:
+        c = cond(s, lib(name), c_name)
+        return (f"{name} | {LABELS[c_name]} | {sigma(s, lib(name), c_name)} | "
+                f"{pair(c['peak_roll_deg'], c['peak_pitch_deg'])} | {fmt(c['rms_tilt_deg'])} | "
+                f"{_recovery_cells(c)} | {_travel(c)} | {c['topples']}/{c['runs']}")
+
+    return _per_scenario(
+        ["| scenario | condition | sigma roll / pitch | peak roll / pitch | rms tilt | t_rec "
+         "| executed / planning per recovery | detection travel (median / p90) | topples |",
+         "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"], row)
 
 
 def _library_targets(s: Sources) -> str:
@@ -134,21 +140,21 @@ def _still_going(s: Sources, **match: str) -> int:
 
 def _random_by_scenario(s: Sources) -> str:
     counts = _random_counts(s)
-    lines = ["| scenario (slips) | condition | sigma roll / pitch (median) | rms tilt (median) "
-             "| no onset | recovery still going at the end |",
-             "| --- | --- | ---: | ---: | ---: | ---: |"]
-    for name in SCENARIOS:
-        for c_name in LIBRARY_CONDITIONS:
-            rs = [r for r in _random_rows(s, scenario=name, condition=c_name)
-                  if finite(r["t_onset_s"]) and finite(r["sigma_roll_deg"])]
-            m = {k: median([float(r[k]) for r in rs])
-                 for k in ("sigma_roll_deg", "sigma_pitch_deg", "rms_tilt_deg")}
-            lines.append(f"| {name} ({counts[name]}) | {LABELS[c_name]} | "
-                         f"{pair(m['sigma_roll_deg'], m['sigma_pitch_deg'])} | "
-                         f"{fmt(m['rms_tilt_deg'])} | "
-                         f"{_no_onset(s, scenario=name, condition=c_name)} | "
-                         f"{_still_going(s, scenario=name, condition=c_name)} |")
-    return _block(lines)
+
+    def row(name: str, c_name: str) -> str:
+        rs = [r for r in _random_rows(s, scenario=name, condition=c_name)
+              if finite(r["t_onset_s"]) and finite(r["sigma_roll_deg"])]
+        m = {k: median([float(r[k]) for r in rs])
+             for k in ("sigma_roll_deg", "sigma_pitch_deg", "rms_tilt_deg")}
+        return (f"{name} ({counts[name]}) | {LABELS[c_name]} | "
+                f"{pair(m['sigma_roll_deg'], m['sigma_pitch_deg'])} | {fmt(m['rms_tilt_deg'])} | "
+                f"{_no_onset(s, scenario=name, condition=c_name)} | "
+                f"{_still_going(s, scenario=name, condition=c_name)}")
+
+    return _per_scenario(
+        ["| scenario (slips) | condition | sigma roll / pitch (median) | rms tilt (median) "
+         "| no onset | recovery still going at the end |",
+         "| --- | --- | ---: | ---: | ---: | ---: |"], row)
 
 
 def _compute_scale_rows(s: Sources) -> str:
