@@ -59,3 +59,19 @@ def test_only_refuses_a_document_without_figures(tmp_path: Path) -> None:
                            str(tmp_path), "--only", "docs/nothing.md"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode != 0 and "docs/nothing.md" in done.stderr
+
+
+def _cells(table: str) -> list[list[str]]:
+    """The body rows of a markdown table, their cells after the first (the label)."""
+    rows = [line.strip("|").split("|") for line in table.splitlines() if line.startswith("|")]
+    return [[c.strip() for c in r[1:]] for r in rows[2:]]
+
+
+def test_the_randomised_table_is_the_runs_own_report() -> None:
+    """results.md's randomised table, made from distributions.json, has the cells hexsim's own
+    report of that run (randomised.md) has: the generator reads the output as hexsim does."""
+    sources = doc_figures.load_sources(ROOT / "bench" / "results")
+    ours = _cells(doc_figures.FIGURES["results.random_table"](sources))
+    report = (ROOT / "docs" / "experiment" / "randomised" / "randomised.md").read_text(
+        encoding="utf-8")
+    assert ours and ours == _cells(report[report.index("| condition |"):])
