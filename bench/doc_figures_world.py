@@ -195,8 +195,8 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
     "rel.fuzz_run": lambda s: (
         f"`--fuzz {_rel(s, 'fuzz', 'cases')}`, seed {_rel(s, 'fuzz', 'seed')}, "
         f"{_rel(s, 'fuzz', 'seconds'):.0f} s; slowest single load "
-        f"{_rel(s, 'fuzz', 'slowest_load_s'):.1f} s, see below; "
-        f"{machine(_rel(s, 'machine'))}"),
+        f"{_rel(s, 'fuzz', 'slowest_load_s'):.1f} s, see below"),
+    "rel.machine": lambda s: machine(_rel(s, "machine")),
     "rel.fuzz_table": _fuzz_table,
     "rel.ticks": lambda s: (
         f"`--ticks {_rel(s, 'ticks', 'sequences')}`, default artefact, plan budget "
