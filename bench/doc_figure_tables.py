@@ -186,9 +186,19 @@ def _ablation_table(s: Sources) -> str:
     return _block(lines)
 
 
+# the ablation's variants as the library's table heads them (its plate table has them whole)
+SHORT_VARIANTS = {"hexrun (every extension)": "hexrun",
+                  "without early detection (tracker off)": "tracker off",
+                  "without the central order (Algorithm 2's)": "Algorithm 2's order",
+                  "central order, slipped foot not raised": "foot not raised",
+                  "without the step-out resume (nearest phase)": "nearest-phase resume",
+                  "without the straight segment (RRT-Connect only)": "no straight segment",
+                  "the paper's method (none of them)": "the paper's method"}
+
+
 def _ablation_library(s: Sources) -> str:
     variants = [r["variant"] for r in s["ablation_ice"]["rows"]]
-    lines = ["| scenario | " + " | ".join(variants) + " |",
+    lines = ["| scenario | " + " | ".join(SHORT_VARIANTS.get(v, v) for v in variants) + " |",
              "| --- |" + " ---: |" * len(variants)]
     for name in SCENARIOS[1:]:
         cells = []
