@@ -145,7 +145,8 @@ def main(results: Annotated[Path, typer.Argument(help="The benchmarks' JSON fold
              "--out", help="Folder to write the documents into (default: in place).",
              file_okay=False)] = None,
          only: Annotated[list[str] | None, typer.Option(
-             "--only", help="Only this document (repeatable), e.g. docs/results.md.")] = None
+             "--only", metavar="DOC",
+             help="Only this document (repeatable), e.g. docs/results.md.")] = None
          ) -> None:
     unknown = sorted(set(only or ()) - set(DOCUMENTS))
     if unknown:
