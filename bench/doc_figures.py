@@ -88,6 +88,49 @@ def _plate_runs(s: Sources) -> str:
                + len(e["plain_walk_s"]))
 
 
+_METRICS = {"sigma_roll_deg": "sigma in roll", "sigma_pitch_deg": "sigma in pitch",
+            "peak_roll_deg": "peak roll", "peak_pitch_deg": "peak pitch",
+            "rms_tilt_deg": "rms tilt"}
+
+
+def _vs_pid(s: Sources) -> str:
+    """Where ``both`` beats the PID and where not, in words."""
+    c = s["experiment"]["conditions"]
+    won = [w for k, w in _METRICS.items() if c["both"][k] < c["pid"][k]]
+    lost = [w for k, w in _METRICS.items() if w not in won]
+    if not lost:
+        return "hexstab beats the PID on sigma, peak tilt and rms tilt on each axis"
+    return (f"hexstab beats the PID on {', '.join(won) or 'nothing'} but not on "
+            f"{', '.join(lost)}")
+
+
+def _false(s: Sources) -> str:
+    """The plain walks' false detections and the slip runs' early ones, in words."""
+    e = s["experiment"]
+    n = sum(e["false_detections"].values())
+    early = sum(v.get("early_detections", 0) for v in e["conditions"].values())
+    walk = f"{max(e['plain_walk_s'].values()):.0f} s"
+    head = "no false detection" if n == 0 else f"{n} false detections"
+    tail = "" if not early else f", and {early} detections before a slip's onset"
+    return f"{head} in {walk} of plain walking per condition{tail}"
+
+
+def _combo(s: Sources) -> str:
+    c = s["experiment"]["conditions"]
+    if c["both+pid"]["rms_tilt_deg"] <= min(v["rms_tilt_deg"] for v in c.values()):
+        return "both + PID is the best condition on rms tilt"
+    return "both + PID is no better than both alone on rms tilt"
+
+
+def _ratio_ci(s: Sources, axis: str) -> str:
+    """The ratio of none's sigma to both's with its paired 95% interval, if the run has it."""
+    c = s["experiment"]["conditions"]["both"]
+    iv = s["experiment"].get("intervals", {}).get("conditions", {}).get("both", {})
+    ci = iv.get(f"ratio_{axis}", {}).get("ci")
+    text = _ratio(c[f"ratio_{axis}"])
+    return text if not ci else f"{text} (95% interval {ci[0]:.1f}-{ci[1]:.1f})"
+
+
 FIGURES: dict[str, Callable[[Sources], str]] = {
     # set-up (bench/setup_time.py -> bench/results/setup.json)
     "setup.command1": lambda s: _minutes(_command(s, 1)["wall_s"]),
@@ -108,8 +151,11 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
     "plate.runs": _plate_runs,
     "plate.wall": lambda s: _minutes(s["experiment"]["wall_s"]),
     "plate.jobs": lambda s: str(s["experiment"]["jobs"]),
-    "plate.ratio_roll": lambda s: _ratio(s["experiment"]["conditions"]["both"]["ratio_roll"]),
-    "plate.ratio_pitch": lambda s: _ratio(s["experiment"]["conditions"]["both"]["ratio_pitch"]),
+    "plate.ratio_roll": lambda s: _ratio_ci(s, "roll"),
+    "plate.ratio_pitch": lambda s: _ratio_ci(s, "pitch"),
+    "plate.vs_pid": _vs_pid,
+    "plate.false": _false,
+    "plate.combo": _combo,
     "plate.plain_walk_s": lambda s: f"{max(s['experiment']['plain_walk_s'].values()):.0f} s",
     "plate.t_rec": lambda s: f"{s['experiment']['conditions']['both']['t_rec_s']:.2f} s",
     "plate.travel": lambda s: f"{s['experiment']['conditions']['both']['detect_travel_mm']:.0f} mm",

@@ -183,8 +183,9 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
         f" µs ({ran_on(s, 'compute_cost')})"),
     "exp.compute_drift": _compute_drift,
     "exp.pid_gains": lambda s: (
-        f"Kp {s['pid_tuning']['chosen']['kp']:g}, Ki {s['pid_tuning']['chosen']['ki']:g} s⁻¹ "
-        "(`bench/results/pid_tuning.json`'s choice; it records no machine)"),
+        f"Kp {s['pid_tuning']['chosen']['kp']:g}, Ki {s['pid_tuning']['chosen']['ki']:g} s⁻¹, "
+        f"Kd {s['pid_tuning']['chosen'].get('kd', 0.0):g} s "
+        f"({ran_on(s, 'pid_tuning')})"),
     # reliability.md
     "rel.fuzz_run": lambda s: (
         f"`--fuzz {_rel(s, 'fuzz', 'cases')}`, seed {_rel(s, 'fuzz', 'seed')}, "

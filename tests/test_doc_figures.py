@@ -43,8 +43,7 @@ def test_every_figure_span_names_a_declared_figure(doc: str) -> None:
     assert {n for _, n, _, _ in names} <= set(doc_figures.FIGURES)
 
 
-@pytest.mark.parametrize("doc", [d for d in DOCUMENTS
-                                 if d not in ("README.md", "docs/tutorial.md")])
+@pytest.mark.parametrize("doc", DOCUMENTS)
 def test_no_line_starts_with_an_inline_span(doc: str) -> None:
     """A line starting with ``<!--`` is an HTML block in Markdown: it would cut its paragraph
     (or list item) and show its text raw. So a tag starts a line only alone on it."""
