@@ -20,6 +20,8 @@ from typing import Annotated, Any
 
 import typer
 
+from hexrun.atomic import write_text_atomically
+
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "bench" / "results"  # the reference run's outputs (committed)
 OUT = REPO / "artifacts" / "bench"  # where a run writes by default (ignored by git)
@@ -104,7 +106,4 @@ def write_text(out: Path, name: str, text: str) -> Path:
     ``os.replace``), making ``out`` if missing."""
     path = Path(out) / name
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text_atomically(path, text)

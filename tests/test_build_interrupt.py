@@ -209,7 +209,7 @@ def test_interrupting_the_write_leaves_the_earlier_artefact(sig: signal.Signals,
     proc = _spawn([sys.executable, "-c", SLOW_WRITE, str(marker), "build", str(CONFIG),
                    "--out", str(earlier), *SHORT])
     _wait_for(marker.exists)  # the first dataset is being written into the temporary file
-    assert [p.name for p in earlier.parent.glob(".cache.h5.*.tmp")]
+    assert [p.name for p in earlier.parent.glob(".cache.h5.*.tmp*")]
     proc.send_signal(sig)
     code, out, err = _finish(proc)
     assert (code, out, err) == (130, "", INTERRUPTED)

@@ -154,10 +154,11 @@ def test_a_missing_bag_and_a_bad_option_get_one_line(runtime_artefact: Path,
     assert result.exit_code == 1
     assert result.stderr == f"error: {tmp_path / 'nope.bag'}: no such bag (a ROS 1 .bag " \
         "file, or a rosbag2 folder or .db3 / .mcap file)\n"
+    assert not (tmp_path / "out").exists()  # the failed run made no folder
     result = _replay(runtime_artefact, tmp_path / "nope.bag", tmp_path / "out",
                      "--imu-frame", "ned")
-    assert result.exit_code == 1
-    assert result.stderr == "error: config key '--imu-frame': 'ned'; expected one of flu, frd\n"
+    assert result.exit_code == 2  # a usage mistake
+    assert result.stderr == "error: --imu-frame: 'ned' is not one of flu, frd\n"
 
 
 def test_an_frd_imu_is_read_through_the_frame_option(cache: StableCache, tmp_path: Path

@@ -35,15 +35,13 @@ Readers never evaluate the content: fields are parsed with ``float`` only.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import uuid
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from hexrun.atomic import write_text_atomically
 from hexrun.cycle import MIN_SAMPLES, Cycle
 from hexrun.errors import CycleError
 
@@ -73,19 +71,22 @@ def write_cycle(path: str | Path, cycle: Cycle) -> Path:
     rows = np.column_stack([cycle.phase, cycle.time, cycle.q]).tolist()  # python floats
     lines.extend(",".join(map(repr, row)) for row in rows)
     text = "\n".join(lines) + "\n"
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with tmp.open("x", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        tmp.replace(path)  # os.replace: atomic within one folder
+        write_text_atomically(path, text)
     except OSError as exc:
-        with contextlib.suppress(OSError):
-            tmp.unlink(missing_ok=True)
         raise CycleError(f"{path}: cannot write cycle file ({exc.strerror or exc})") from exc
     return path
+
+
+def is_cycle_file(path: str | Path) -> bool:
+    """Whether the file at ``path`` starts with a cycle file's format line (any version):
+    what ``hexcache record-cycle`` may replace. Never raises."""
+    try:
+        with Path(path).open("rb") as f:
+            return f.readline().startswith(f"# {FORMAT_NAME} v".encode())
+    except OSError:
+        return False
 
 
 def read_cycle(path: str | Path, expected_joint_names: Sequence[str]) -> Cycle:

@@ -7,11 +7,9 @@ reader sees the old file or the complete new one, never a partial one."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -23,6 +21,7 @@ import numpy as np
 from hexcache.forest import Forest
 from hexrun.artefact import schema as S  # noqa: N812 - the shared name table
 from hexrun.artefact.rules import forest_problem, seeds_problem, sha256_hex, tree_roots
+from hexrun.atomic import atomic_path
 from hexrun.config import HexstabConfig
 from hexrun.cycle import Cycle
 from hexrun.errors import ArtefactWriteError, IndexCorruptError
@@ -284,43 +283,11 @@ def _write_file(tmp: str, plan: _Plan, where: list[str]) -> None:
 
 def _write_atomically(path: Path, plan: _Plan) -> None:
     where = ["/"]
-    tmp: str | None = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        os.close(fd)
-        _write_file(tmp, plan, where)  # written and synced
-        os.chmod(tmp, _file_mode(path))  # noqa: PTH101 - mkstemp gives 0600
-        Path(tmp).replace(path)
-        tmp = None
-        _fsync_dir(path.parent)
+        with atomic_path(path) as tmp:
+            _write_file(str(tmp), plan, where)
     except (OSError, RuntimeError) as exc:  # h5py reports I/O failures as either
         reason = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
         raise ArtefactWriteError(f"cannot write the artefact ({reason})", file=str(path),
                                  hdf5_path=where[0]) from exc
-    finally:
-        if tmp is not None:
-            with contextlib.suppress(OSError):
-                Path(tmp).unlink()
-
-
-def _file_mode(path: Path) -> int:
-    """Keep an existing file's permissions; otherwise what ``open`` would give (umask)."""
-    with contextlib.suppress(OSError):
-        return path.stat().st_mode & 0o7777
-    umask = 0o022
-    with contextlib.suppress(OSError, ValueError):
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                umask = int(line.split()[1], 8)
-    return 0o666 & ~umask
-
-
-def _fsync_dir(folder: Path) -> None:
-    """Make the rename durable (best effort: not every platform can open a folder)."""
-    with contextlib.suppress(OSError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)

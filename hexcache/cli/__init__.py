@@ -5,10 +5,11 @@ result line; project errors become one line on stderr and exit code 1
 under ``with reported():`` and registering it below."""
 
 from hexcache.cli import build, experiment, inspect, record_cycle, replay
+from hexcache.cli.base import Command
 from hexcache.cli.base import app as app
 
-app.command("record-cycle")(record_cycle.record_cycle)
-app.command("build")(build.build)
-app.command("inspect")(inspect.inspect)
-app.command("replay")(replay.replay)
-app.command("experiment")(experiment.experiment)
+app.command("record-cycle", cls=Command)(record_cycle.record_cycle)
+app.command("build", cls=Command)(build.build)
+app.command("inspect", cls=Command)(inspect.inspect)
+app.command("replay", cls=Command)(replay.replay)
+app.command("experiment", cls=Command)(experiment.experiment)

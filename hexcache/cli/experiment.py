@@ -4,14 +4,36 @@ Dask cluster."""
 
 from __future__ import annotations
 
+from enum import Enum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
+from rich.markup import escape
 
-from hexcache.cli.base import ConfigArg, choice, config_and_robot, reported
-from hexcache.output import prepare_folder
+from hexcache import __version__
+from hexcache.cli.base import ConfigArg, config_and_robot, from_config, reported
+from hexcache.output import (
+    check_output_folder,
+    prepare_folder,
+    removed_on_failure,
+    write_manifest,
+)
 from hexrun.errors import ConfigError
+from hexsim.control import CONDITIONS, STABILISER_CONDITIONS
+from hexsim.experiment.scenario import KINDS
+from hexsim.experiment.settings import COMPUTE_PARAMS, TIMING_PARAMS
+from hexsim.io.bag import BAG_FORMATS
+
+Condition = Enum("Condition", {c: c for c in CONDITIONS}, type=str)  # type: ignore[misc]
+"""The conditions as typer's choices (a list of Literals it cannot take)."""
+BagFormat = Literal[BAG_FORMATS]  # type: ignore[valid-type]
+
+WRITES = ("runs.csv", "plain.csv", "tables.md", "summary.json", "traces.npz", "library.md",
+          "randomised.md", "distributions.json", "randomised.png")
+"""Files an experiment writes into its folder (besides figures, frames and bags)."""
+SIGNATURE = ("runs.csv", "library.md")
+"""Files only an experiment writes: a folder holding one is an experiment's."""
 
 
 def experiment(
@@ -19,14 +41,15 @@ def experiment(
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSV, tables and figures.",
                                       show_default=False)],
     artefact: Annotated[Path | None, typer.Option(
-        metavar="FILE", help="Cache artefact (HDF5); needed for orientation, tips, both.")]
+        metavar="FILE", help="Cache artefact (HDF5); needed for the conditions "
+                             f"{', '.join(STABILISER_CONDITIONS)}.")]
     = None,
     legs: Annotated[list[str] | None, typer.Option(
         help="Slipping legs (repeat or comma-separate; default: all).")] = None,
     trials: Annotated[int | None, typer.Option(min=1, help="Trials per leg and condition "
                                                "(default 3; 1 with --quick).")] = None,
-    conditions: Annotated[list[str] | None, typer.Option(
-        help="none, orientation, tips, both, pid (repeat or comma-separate; default: all).")]
+    conditions: Annotated[list[Condition] | None, typer.Option(
+        help="Conditions to run (repeat or comma-separate; default: all).")]
     = None,
     jobs: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")]
     = None,
@@ -36,13 +59,13 @@ def experiment(
     scheduler: Annotated[str | None, typer.Option(
         metavar="ADDRESS", help="Run on this Dask cluster (e.g. tcp://host:8786; "
         "docs/cluster.md) instead of local processes.")] = None,
-    bag: Annotated[str | None, typer.Option(
-        metavar="FORMAT", help="Also write each run's sensor streams as a bag in OUT/bags/: "
-                               "rosbag1, sqlite3 or mcap (needs the ros extra).")] = None,
+    bag: Annotated[BagFormat | None, typer.Option(
+        help="Also write each run's sensor streams as a bag in OUT/bags/ (needs the ros "
+             "extra).")] = None,
     scenario: Annotated[list[str] | None, typer.Option(
-        help="Scenarios of the library (plate, ice, hole, push, slope, or the config's "
-             "[scenario.NAME]; repeat or comma-separate; default: plate). Several go to "
-             "OUT/NAME/ with a summary in OUT/library.md.")] = None,
+        help=escape(f"Scenarios of the library ({', '.join(KINDS)}, or the config's "
+                    "[scenario.NAME]; repeat or comma-separate; default: plate). Several go "
+                    "to OUT/NAME/ with a summary in OUT/library.md."))] = None,
     randomised: Annotated[int | None, typer.Option(
         min=1, metavar="N", help="Instead: N slips drawn at random (scenario, leg, landing, "
                                  "friction, placement, sensor noise), each under every "
@@ -50,12 +73,16 @@ def experiment(
     = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of --randomised.")] = 0,
     plain_walk: Annotated[float | None, typer.Option(
-        min=1.0, metavar="SECONDS", help="Each plain-floor walk's length (default: the "
-                                         "config's plain_walk_s; 20 s with --quick).")] = None,
+        min=1.0, metavar="SECONDS", help="Each plain-floor walk's length ("
+        f"{from_config(TIMING_PARAMS, 'plain_walk_s', 'experiment')}; 20 s with --quick).")]
+    = None,
     compute_scale: Annotated[float | None, typer.Option(
         min=0.0, metavar="X", help="The controller's computing time x X (a robot computer; "
-                                   "default: the config's [experiment] compute_scale).")]
+        f"{from_config(COMPUTE_PARAMS, 'scale', 'experiment')}).")]
     = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Write into --out even if it holds another command's results.")]
+    = False,
 ) -> None:
     """Run the paper's slip experiment in MuJoCo: tables 1-5 and figures 8-9 with ours beside."""
     import os
@@ -64,9 +91,6 @@ def experiment(
     if not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen frames; before MuJoCo loads
     from dataclasses import replace
-
-    def names(values: list[str] | None) -> tuple[str, ...]:
-        return tuple(v.strip() for x in values or [] for v in x.split(",") if v.strip())
 
     def progress(done: int, total: int, outcome: object) -> None:
         r = outcome.row  # type: ignore[attr-defined]
@@ -81,9 +105,7 @@ def experiment(
         sys.stderr.flush()
 
     with reported():
-        from hexsim.control import CONDITIONS
         from hexsim.experiment import (
-            KINDS,
             Protocol,
             Randomised,
             quick_legs,
@@ -91,51 +113,81 @@ def experiment(
             run_randomised_experiment,
             world_from_config,
         )
-        from hexsim.io.bag import BAG_FORMATS
 
         config, robot = config_and_robot(config_path)
         if bag is not None:
-            choice("--bag", bag, BAG_FORMATS)
             import rosbags  # noqa: F401  (fail now, not after the runs)
-        prepare_folder(out)
-        leg_names = names(legs) or (quick_legs(robot, config.gait) if quick
-                                    else config.robot.legs)
         world = world_from_config(config)
-        map_runs = None
+        leg_names = tuple(legs or ()) or (quick_legs(robot, config.gait) if quick
+                                          else config.robot.legs)
+        chosen = tuple(c.value for c in conditions or ()) or CONDITIONS
+        scenarios = tuple(scenario or ()) or (KINDS if randomised is not None else ("plate",))
+        _check_options(leg_names, robot.model.leg_names, scenarios, tuple(world.scenarios),
+                       chosen, artefact)
         if randomised is not None and compute_scale is not None:
             raise ConfigError("--compute-scale", compute_scale,
                               "no --randomised (set [experiment] compute_scale in the config)")
+        if scheduler is not None and randomised is not None:
+            raise ConfigError("--scheduler", scheduler, "no --randomised (local runs only)")
+        check_output_folder(out, "experiment", WRITES, signature=SIGNATURE, force=force,
+                            inputs={"config": config_path, "artefact": artefact,
+                                    "URDF": Path(config.robot.urdf_path)})
+        map_runs = None
         if scheduler is not None:
-            if randomised is not None:
-                raise ConfigError("--scheduler", scheduler, "no --randomised (local runs only)")
             from hexcache.execute.experiment_tasks import runs_on_cluster
 
             map_runs = runs_on_cluster(scheduler)
-        if randomised is not None:
-            chosen = names(scenario) or KINDS
-            for name in chosen:
-                world.scenario(name)  # an unknown name: one line, before any run
-            done = run_randomised_experiment(
-                config_path, artefact, out, Randomised(
-                    randomised, seed, chosen, names(conditions) or CONDITIONS,
-                    jobs or os.cpu_count() or 1), progress=progress)
-            typer.echo(f"randomised: {len(done[0].outcomes)} runs in {done[0].wall_s:.0f} s "
-                       f"-> {done[1]['tables']}")
-            return
-        walk_s = plain_walk or (20.0 if quick else world.timing.plain_walk_s)
-        timing = replace(world.timing, plain_walk_s=walk_s)
-        if compute_scale is not None:
-            timing = replace(timing, compute=replace(timing.compute, scale=compute_scale))
-        protocols = [Protocol(legs=leg_names, trials=trials or (1 if quick else 3),
-                              conditions=names(conditions) or CONDITIONS,
-                              jobs=jobs or os.cpu_count() or 1,
-                              scenario=world.scenario(name), timing=timing)
-                     for name in names(scenario) or ("plate",)]
-        for result, files, notes in run_library(config_path, artefact, out, protocols,
-                                                progress=progress, bag_format=bag,
-                                                map_runs=map_runs):
-            for note in notes:
-                typer.echo(note, err=True)
-            others = ", ".join(sorted(p.name for k, p in files.items() if k != "tables"))
-            typer.echo(f"{result.protocol.scenario.name}: {len(result.outcomes)} runs in "
-                       f"{result.wall_s:.0f} s -> {files['tables']} ({others})")
+        written: list[Path] = []
+        with removed_on_failure(out):
+            prepare_folder(out)
+            if randomised is not None:
+                done = run_randomised_experiment(
+                    config_path, artefact, out, Randomised(
+                        randomised, seed, scenarios, chosen, jobs or os.cpu_count() or 1),
+                    progress=progress)
+                written += done[1].values()
+                write_manifest(out, "experiment", written, creator=f"hexcache {__version__}")
+                typer.echo(f"randomised: {len(done[0].outcomes)} runs in {done[0].wall_s:.0f} s "
+                           f"-> {done[1]['tables']}")
+                return
+            walk_s = plain_walk or (20.0 if quick else world.timing.plain_walk_s)
+            timing = replace(world.timing, plain_walk_s=walk_s)
+            if compute_scale is not None:
+                timing = replace(timing, compute=replace(timing.compute, scale=compute_scale))
+            protocols = [Protocol(legs=leg_names, trials=trials or (1 if quick else 3),
+                                  conditions=chosen, jobs=jobs or os.cpu_count() or 1,
+                                  scenario=world.scenario(name), timing=timing)
+                         for name in scenarios]
+            for result, files, notes in run_library(config_path, artefact, out, protocols,
+                                                    progress=progress, bag_format=bag,
+                                                    map_runs=map_runs):
+                written += files.values()
+                for note in notes:
+                    typer.echo(note, err=True)
+                others = ", ".join(sorted(p.name for k, p in files.items() if k != "tables"))
+                typer.echo(f"{result.protocol.scenario.name}: {len(result.outcomes)} runs in "
+                           f"{result.wall_s:.0f} s -> {files['tables']} ({others})")
+            if len(protocols) > 1:
+                written.append(out / "library.md")
+            write_manifest(out, "experiment", written, creator=f"hexcache {__version__}")
+
+
+def _check_options(legs: tuple[str, ...], robot_legs: tuple[str, ...],
+                   scenarios: tuple[str, ...], known: tuple[str, ...],
+                   conditions: tuple[str, ...], artefact: Path | None) -> None:
+    """The options that depend on the config, checked before anything is written.
+
+    Raises:
+        typer.BadParameter: naming the option, the value and the choices.
+    """
+    for option, values, choices in (("--legs", legs, robot_legs),
+                                    ("--scenario", scenarios, known)):
+        bad = [v for v in values if v not in choices]
+        if bad:
+            raise typer.BadParameter(f"{bad[0]!r} is not one of {', '.join(choices)}",
+                                     param_hint=option)
+    needing = [c for c in conditions if c in STABILISER_CONDITIONS]
+    if artefact is None and needing:
+        raise typer.BadParameter(
+            f"missing; the conditions {', '.join(needing)} need a cache artefact (hexcache "
+            "build writes one), or choose --conditions without them", param_hint="--artefact")

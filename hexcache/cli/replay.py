@@ -4,15 +4,21 @@ robot (:func:`hexcache.bags.replay.replay_bag`)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import typer
 
+from hexcache import __version__
 from hexcache.bags.reader import DEFAULT_IMU_TOPIC, DEFAULT_JOINT_TOPIC, DEFAULT_PATH_DONE_TOPIC
-from hexcache.cli.base import ConfigArg, choice, reported
+from hexcache.bags.replay import EVENTS, FIGURE, SUMMARY
+from hexcache.cli.base import ConfigArg, from_config, reported
+from hexcache.output import check_output_folder, removed_on_failure, write_manifest
 from hexcache.progress import terminal_messages
-from hexrun.config import MODES, load_config
+from hexrun.config import MODES, RuntimeConfig, load_config
 from hexrun.ros.messages import IMU_FRAMES
+
+Mode = Literal[MODES]  # type: ignore[valid-type]
+ImuFrame = Literal[IMU_FRAMES]  # type: ignore[valid-type]
 
 
 def replay(
@@ -31,14 +37,19 @@ def replay(
         help="std_msgs/Header topic of the executor's path-done reports, used when the bag "
              "has it; otherwise a path counts as done after its planned duration.")]
     = DEFAULT_PATH_DONE_TOPIC,
-    imu_frame: Annotated[str, typer.Option(
+    imu_frame: Annotated[ImuFrame, typer.Option(
         help="flu: REP-103 (x forward, y left, z up); frd: an NED/FRD AHRS.")] = "flu",
     ignore_extra_joints: Annotated[bool, typer.Option(
         "--ignore-extra-joints", help="Ignore joints the robot model does not have.")] = False,
-    mode: Annotated[str | None, typer.Option(
-        help="tips, orientation or both (default: the config's runtime.mode).")] = None,
+    mode: Annotated[Mode | None, typer.Option(
+        help=f"The stabiliser's constraints ({from_config(RuntimeConfig, 'mode', 'runtime')})."
+    )] = None,
     seed: Annotated[int | None, typer.Option(
-        min=0, help="The stabiliser's seed (default: the config's runtime.seed).")] = None,
+        min=0, help=f"The stabiliser's seed ({from_config(RuntimeConfig, 'seed', 'runtime')})."
+    )] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Write into --out even if it holds another command's results.")]
+    = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress display.")] = False,
 ) -> None:
     """Replay a bag's joint and IMU streams through hexrun's stabiliser, as on the robot."""
@@ -49,14 +60,18 @@ def replay(
 
     with reported():
         config = load_config(config_path)
-        runtime = config.runtime if mode is None else with_fields(
-            config.runtime, mode=choice("--mode", mode, MODES))
+        runtime = config.runtime if mode is None else with_fields(config.runtime, mode=mode)
         runtime = runtime if seed is None else with_fields(runtime, seed=seed)
-        imu_frame = choice("--imu-frame", imu_frame, IMU_FRAMES)
+        check_output_folder(out, "replay", (EVENTS, SUMMARY, FIGURE), signature=(EVENTS,),
+                            inputs={"config": config_path, "artefact": artefact, "bag": bag,
+                                    "URDF": Path(config.robot.urdf_path)}, force=force)
         cache = load(artefact)
-        report = replay_bag(cache, runtime, bag, out, ReplayOptions(
-            joint_topic=joint_topic, imu_topic=imu_topic, path_done_topic=path_done_topic,
-            imu_frame=imu_frame, allow_extra=ignore_extra_joints),
-            progress=None if quiet else terminal_messages())
+        with removed_on_failure(out):
+            report = replay_bag(cache, runtime, bag, out, ReplayOptions(
+                joint_topic=joint_topic, imu_topic=imu_topic, path_done_topic=path_done_topic,
+                imu_frame=imu_frame, allow_extra=ignore_extra_joints),
+                progress=None if quiet else terminal_messages())
+            write_manifest(out, "replay", report.files.values(),
+                           creator=f"hexcache {__version__}")
         typer.echo(format_summary(report.summary))
         typer.echo(f"  -> {', '.join(str(p) for p in report.files.values())}")

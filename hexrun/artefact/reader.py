@@ -85,6 +85,22 @@ def load(path: str | Path, *, check_points: str = "sample") -> StableCache:
         return _Loader(f, str(path)).load(path, check_points)
 
 
+def is_artefact(path: str | Path) -> bool:
+    """Whether the file at ``path`` says it is a hexstab cache artefact (its format name;
+    any version, damaged data or not): what a build may replace. Never raises."""
+    path = Path(path)
+    try:
+        with open_file(path) as f:
+            if global_heap_problem(path) is not None:
+                return False
+            checks = FileChecks(f, str(path))
+            checks.refuse_unsafe()
+            checks.check_format()
+    except (HexstabError, *HDF5_ERRORS):
+        return False
+    return True
+
+
 class _Loader(FileChecks):
     """One load of one open file, after :class:`FileChecks`: the data, its values, the
     model, the constraints, the index and the point check."""

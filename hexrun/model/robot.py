@@ -117,9 +117,14 @@ def build_robot(config: HexstabConfig, *, mode: str | None = None) -> Robot:
     """
     rc = config.robot
     try:
-        text = Path(rc.urdf_path).read_text(encoding="utf-8")
+        text = Path(rc.urdf_path).read_bytes().decode("utf-8")
     except OSError as exc:
         raise ConfigError("robot.urdf", rc.urdf_path, f"a readable file ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:  # a binary file, or another encoding
+        raise ConfigError("robot.urdf", rc.urdf_path, "a URDF, which is UTF-8 text (byte "
+                          f"{exc.start} is not: a binary file?)") from exc
+    if not text.strip():
+        raise ConfigError("robot.urdf", rc.urdf_path, "a URDF (the file is empty)")
     try:
         model = HexapodModel(text, rc.base_link, list(rc.legs), list(rc.foot_frames))
     except ModelError as exc:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexrun.atomic import atomic_path
 from hexsim.control.controller import CONDITIONS
 from hexsim.experiment.analysis.paper import PAPER_SIGMA
 from hexsim.experiment.report.summary import per_leg
@@ -58,7 +59,8 @@ def plot_fig8(result: ExperimentResult, path: Path, leg: str | None = None) -> P
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -95,7 +97,8 @@ def plot_fig9(result: ExperimentResult, path: Path, leg: str | None = None) -> P
     axs[1].set_xlabel(f"time from the onset ({result.protocol.scenario.onset}) [s]")
     axs[0].legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
 
@@ -131,6 +134,7 @@ def plot_sigma(result: ExperimentResult, path: Path) -> Path:
     axs[0].set_ylabel("[deg]")
     axs[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from hexrun.atomic import atomic_path, write_text_atomically
 from hexsim.experiment.report import figures
 from hexsim.experiment.report.summary import summary
 from hexsim.experiment.report.tables import tables_markdown
@@ -41,7 +42,7 @@ def json_safe(value: Any) -> Any:
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Rows (dicts with the same keys) as a CSV file."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as f:
+    with atomic_path(path) as tmp, tmp.open("w", newline="", encoding="utf-8") as f:
         if rows:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()
@@ -54,12 +55,9 @@ def write_report(result: ExperimentResult, out: Path) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
     files = {"runs": write_csv(result.slip_rows, out / "runs.csv"),
              "plain": write_csv(result.plain_rows, out / "plain.csv")}
-    text = tables_markdown(result)
-    (out / "tables.md").write_text(text, encoding="utf-8")
-    files["tables"] = out / "tables.md"
-    (out / "summary.json").write_text(json.dumps(json_safe(summary(result)), indent=2)
-                                      + "\n", encoding="utf-8")
-    files["summary"] = out / "summary.json"
+    files["tables"] = write_text_atomically(out / "tables.md", tables_markdown(result))
+    files["summary"] = write_text_atomically(
+        out / "summary.json", json.dumps(json_safe(summary(result)), indent=2) + "\n")
     for name, fn in (("fig8", figures.plot_fig8), ("fig9", figures.plot_fig9)):
         p = fn(result, out / f"{name}.png")
         if p is not None:
@@ -76,7 +74,8 @@ def write_traces(result: ExperimentResult, path: Path) -> Path:
     """All runs' traces in one ``.npz`` (keys ``{label}/{name}``, e.g. ``lf/both/0/truth``)."""
     arrays = {f"{o.trial.label}/{k}": v for o in result.outcomes for k, v in o.traces.items()}
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **arrays)
+    with atomic_path(path) as tmp:  # its name ends in .npz, so numpy adds nothing
+        np.savez_compressed(tmp, **arrays)
     return path
 
 

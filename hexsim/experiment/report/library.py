@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 
+from hexrun.atomic import atomic_path, write_text_atomically
 from hexsim.experiment.report.files import json_safe, write_csv
 from hexsim.experiment.report.summary import summary
 from hexsim.experiment.report.tables import CONDITION_TITLES
@@ -57,7 +58,7 @@ def library_markdown(results: Sequence[ExperimentResult]) -> str:
 def write_library(results: Sequence[ExperimentResult], path: Path) -> Path:
     """Write :func:`library_markdown` to ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(library_markdown(results), encoding="utf-8")
+    write_text_atomically(path, library_markdown(results))
     return path
 
 
@@ -114,7 +115,8 @@ def plot_randomised(result: RandomisedResult, path: Path) -> Path:
                  fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
     return path
 
@@ -129,10 +131,8 @@ def write_randomised(result: RandomisedResult, out: Path) -> dict[str, Path]:
     dist = {"protocol": asdict(result.protocol), "wall_s": result.wall_s,
             "scenario_of": {str(k): v for k, v in result.scenario_of.items()},
             "conditions": distributions(result)}
-    (out / "distributions.json").write_text(json.dumps(json_safe(dist), indent=2) + "\n",
-                                            encoding="utf-8")
-    files["distributions"] = out / "distributions.json"
-    (out / "randomised.md").write_text(randomised_markdown(result), encoding="utf-8")
-    files["tables"] = out / "randomised.md"
+    files["distributions"] = write_text_atomically(
+        out / "distributions.json", json.dumps(json_safe(dist), indent=2) + "\n")
+    files["tables"] = write_text_atomically(out / "randomised.md", randomised_markdown(result))
     files["figure"] = plot_randomised(result, out / "randomised.png")
     return files

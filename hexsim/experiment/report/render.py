@@ -12,6 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from hexrun.atomic import atomic_path
 from hexrun.errors import SimulationError
 from hexsim.experiment.run.runner import Setup
 from hexsim.world.sim import FLOOR_GEOM
@@ -84,6 +85,7 @@ def frame_strip(setup: Setup, terrain: Terrain, frames: np.ndarray, path: Path, 
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
     return path
