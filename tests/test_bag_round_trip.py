@@ -71,9 +71,8 @@ def test_a_bad_bag_format_is_one_line(runtime_artefact: Path, tmp_path: Path) ->
     result = CliRunner().invoke(app, ["experiment", str(config), "--artefact",
                                       str(runtime_artefact), "--out", str(tmp_path / "x"),
                                       "--bag", "bag2"])
-    assert result.exit_code == 1
-    assert result.stderr == ("error: config key '--bag': 'bag2'; expected one of rosbag1, "
-                             "sqlite3, mcap\n")
+    assert result.exit_code == 2  # a usage mistake
+    assert result.stderr == "error: --bag: 'bag2' is not one of rosbag1, sqlite3, mcap\n"
 
 
 @pytest.mark.slow

@@ -431,9 +431,13 @@ def test_cli_experiment_writes_tables_csv_and_figures(tmp_path: Path, default_to
     again = tmp_path / "again"
     write_report(load_result(out), again)
     assert (again / "tables.md").read_text(encoding="utf-8") == text
+    manifest = json.loads((out / "hexstab-output.json").read_text(encoding="utf-8"))
+    assert manifest["command"] == "experiment"
+    assert {"runs.csv", "tables.md", "summary.json", "fig8.png"} <= set(manifest["files"])
     bad = CliRunner().invoke(app, ["experiment", str(default_toml_path), "--out",
                                    str(out), "--legs", "xx", "--conditions", "none"])
-    assert bad.exit_code == 1 and "experiment.legs" in bad.output
+    assert bad.exit_code == 2
+    assert bad.stderr == "error: --legs: 'xx' is not one of lf, rf, lm, rm, lr, rr\n"
 
 
 def test_both_with_pid_levels_while_walking_and_hands_over_on_detection(setup: Setup) -> None:

@@ -6,7 +6,6 @@ default taken from the config, and :func:`reported`, which turns a project error
 
 from __future__ import annotations
 
-import re
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -103,8 +102,13 @@ def usage_line(exc: Exception) -> str:
     if kind == "MissingParameter":
         return f"missing {'argument' if name.isupper() else 'option'} {name}".rstrip()
     if kind == "BadParameter" and name:
+        cause = exc.__cause__
+        first = cause.errors()[0] if hasattr(cause, "errors") else {}  # typer's (pydantic's)
+        if first.get("msg", "").startswith("Input should be"):  # a type or range: the value
+            return f"{name}: {first.get('input')!r} {first['msg'].replace('Input ', '', 1)}"
         return f"{name}: {_plain(str(getattr(exc, 'message', exc)))}"
-    return _plain(exc.format_message())  # type: ignore[attr-defined]
+    text = _plain(exc.format_message())  # type: ignore[attr-defined]
+    return text[:1].lower() + text[1:]
 
 
 def _param_name(param: Any, hint: Any) -> str:
@@ -122,7 +126,7 @@ def _plain(message: str) -> str:
     head, sep, choices = message.partition(" is not one of ")
     if sep:
         message = head + sep + ", ".join(c.strip().strip("'") for c in choices.split(","))
-    return re.sub(r"^Input should be", "expected", message)
+    return message
 
 
 def from_config(declared: type | Sequence[Param], field: str, table: str) -> str:

@@ -10,7 +10,8 @@ import numpy as np
 from hexrun.model.constraints import ConstraintMap
 
 SLOWER_NOTE = ("note: numba is not installed, so states are checked with hexrun's numpy code "
-               "(about 10x slower); pip install 'hexstab[fast]' for the compiled kernel")
+               "(much slower: docs/measurements.md has the measured ratio); "
+               "pip install 'hexstab[fast]' for the compiled kernel")
 """The one line a build prints when it falls back to the numpy checks."""
 
 

@@ -111,7 +111,7 @@ class Setup:
         period = self.cache.cycle_period
         if period is not None and not math.isclose(period, gait.period, rel_tol=1e-9):
             raise ConfigError("gait.period_s", gait.period,
-                              f"the artefact's cycle period ({period:g} s): rebuild the "
+                              f"the artefact's cycle period ({period:.12g} s): rebuild the "
                               f"cache from this config ({self.cache.path})")
         gap = float(np.max(np.abs(self.cache.cycle_q[0] - gait.q(0.0))))
         if gap > 1e-6:
