@@ -28,7 +28,9 @@ class ConfigError(HexstabError):
         self.allowed = allowed
         self.unknown = unknown
         shown = "missing" if value is None else repr(value)
-        if unknown:
+        if key.startswith("--"):  # a command-line option, named as such
+            super().__init__(f"{key}: {shown}; expected {allowed}")
+        elif unknown:
             super().__init__(f"config key '{key}' ({shown}) is unknown; expected {allowed}")
         else:
             super().__init__(f"config key '{key}': {shown}; expected {allowed}")

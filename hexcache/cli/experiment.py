@@ -19,7 +19,6 @@ from hexcache.output import (
     removed_on_failure,
     write_manifest,
 )
-from hexrun.errors import ConfigError
 from hexsim.control import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.experiment.scenario import KINDS
 from hexsim.experiment.settings import COMPUTE_PARAMS, TIMING_PARAMS
@@ -124,11 +123,14 @@ def experiment(
         scenarios = tuple(scenario or ()) or (KINDS if randomised is not None else ("plate",))
         _check_options(leg_names, robot.model.leg_names, scenarios, tuple(world.scenarios),
                        chosen, artefact)
-        if randomised is not None and compute_scale is not None:
-            raise ConfigError("--compute-scale", compute_scale,
-                              "no --randomised (set [experiment] compute_scale in the config)")
-        if scheduler is not None and randomised is not None:
-            raise ConfigError("--scheduler", scheduler, "no --randomised (local runs only)")
+        for option, given, other, other_given, why in (
+                ("--compute-scale", compute_scale, "--randomised", randomised,
+                 "set [experiment] compute_scale in the config instead"),
+                ("--scheduler", scheduler, "--randomised", randomised,
+                 "randomised runs are local"),
+                ("--bag", bag, "--scheduler", scheduler, "bags come from local runs only")):
+            if given is not None and other_given is not None:
+                raise typer.BadParameter(f"not with {other} ({why})", param_hint=option)
         check_output_folder(out, "experiment", WRITES, signature=SIGNATURE, force=force,
                             inputs={"config": config_path, "artefact": artefact,
                                     "URDF": Path(config.robot.urdf_path)})
