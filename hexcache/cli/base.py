@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -127,6 +128,13 @@ def _plain(message: str) -> str:
     if sep:
         message = head + sep + ", ".join(c.strip().strip("'") for c in choices.split(","))
     return message
+
+
+def choices(name: str, values: tuple[str, ...]) -> Any:
+    """``values`` as a string Enum, typer's own choices: --help lists them and typer refuses
+    any other value (with the list) before the command runs. Take ``.value`` of what it
+    gives."""
+    return Enum(name, {v: v for v in values}, type=str)
 
 
 def from_config(declared: type | Sequence[Param], field: str, table: str) -> str:

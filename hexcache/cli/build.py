@@ -4,18 +4,18 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import typer
 
 from hexcache.build import build_cache, interrupt_on_signals
-from hexcache.cli.base import ConfigArg, from_config, reported
+from hexcache.cli.base import ConfigArg, choices, from_config, reported
 from hexcache.forest import terminal_progress
 from hexcache.output import check_output_file, removed_on_failure
 from hexrun.artefact.reader import is_artefact
 from hexrun.config import MODES, BuildConfig, ConstraintConfig, load_config
 
-Mode = Literal[MODES]  # type: ignore[valid-type]
+Mode = choices("Mode", MODES)
 
 
 def build(
@@ -51,7 +51,8 @@ def build(
         with removed_on_failure(out.absolute().parent):
             report = build_cache(config, out, cycle_path=cycle, seeds=seeds,
                                  nodes_per_tree=nodes_per_tree, seed=seed, jobs=jobs,
-                                 mode=mode, progress=None if quiet else terminal_progress(),
+                                 mode=mode and mode.value,
+                                 progress=None if quiet else terminal_progress(),
                                  notice=lambda line: typer.echo(line, err=True),
                                  scheduler=scheduler)
         typer.echo(

@@ -4,15 +4,14 @@ Dask cluster."""
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import typer
 from rich.markup import escape
 
 from hexcache import __version__
-from hexcache.cli.base import ConfigArg, config_and_robot, from_config, reported
+from hexcache.cli.base import ConfigArg, choices, config_and_robot, from_config, reported
 from hexcache.output import (
     check_output_folder,
     prepare_folder,
@@ -24,9 +23,8 @@ from hexsim.experiment.scenario import KINDS
 from hexsim.experiment.settings import COMPUTE_PARAMS, TIMING_PARAMS
 from hexsim.io.bag import BAG_FORMATS
 
-Condition = Enum("Condition", {c: c for c in CONDITIONS}, type=str)  # type: ignore[misc]
-"""The conditions as typer's choices (a list of Literals it cannot take)."""
-BagFormat = Literal[BAG_FORMATS]  # type: ignore[valid-type]
+Condition = choices("Condition", CONDITIONS)
+BagFormat = choices("BagFormat", BAG_FORMATS)
 
 WRITES = ("runs.csv", "plain.csv", "tables.md", "summary.json", "traces.npz", "library.md",
           "randomised.md", "distributions.json", "randomised.png")
@@ -103,6 +101,7 @@ def experiment(
         typer.echo(f"[{done:3d}/{total}] {label:20s} {what}  ({r['wall_s']:.1f} s)", err=True)
         sys.stderr.flush()
 
+    bag = bag and bag.value
     with reported():
         from hexsim.experiment import (
             Protocol,
@@ -182,11 +181,11 @@ def _check_options(legs: tuple[str, ...], robot_legs: tuple[str, ...],
     Raises:
         typer.BadParameter: naming the option, the value and the choices.
     """
-    for option, values, choices in (("--legs", legs, robot_legs),
+    for option, values, allowed in (("--legs", legs, robot_legs),
                                     ("--scenario", scenarios, known)):
-        bad = [v for v in values if v not in choices]
+        bad = [v for v in values if v not in allowed]
         if bad:
-            raise typer.BadParameter(f"{bad[0]!r} is not one of {', '.join(choices)}",
+            raise typer.BadParameter(f"{bad[0]!r} is not one of {', '.join(allowed)}",
                                      param_hint=option)
     needing = [c for c in conditions if c in STABILISER_CONDITIONS]
     if artefact is None and needing:

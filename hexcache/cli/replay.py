@@ -4,21 +4,21 @@ robot (:func:`hexcache.bags.replay.replay_bag`)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import typer
 
 from hexcache import __version__
 from hexcache.bags.reader import DEFAULT_IMU_TOPIC, DEFAULT_JOINT_TOPIC, DEFAULT_PATH_DONE_TOPIC
 from hexcache.bags.replay import EVENTS, FIGURE, SUMMARY
-from hexcache.cli.base import ConfigArg, from_config, reported
+from hexcache.cli.base import ConfigArg, choices, from_config, reported
 from hexcache.output import check_output_folder, removed_on_failure, write_manifest
 from hexcache.progress import terminal_messages
 from hexrun.config import MODES, RuntimeConfig, load_config
 from hexrun.ros.messages import IMU_FRAMES
 
-Mode = Literal[MODES]  # type: ignore[valid-type]
-ImuFrame = Literal[IMU_FRAMES]  # type: ignore[valid-type]
+Mode = choices("Mode", MODES)
+ImuFrame = choices("ImuFrame", IMU_FRAMES)
 
 
 def replay(
@@ -60,7 +60,8 @@ def replay(
 
     with reported():
         config = load_config(config_path)
-        runtime = config.runtime if mode is None else with_fields(config.runtime, mode=mode)
+        runtime = config.runtime if mode is None else with_fields(config.runtime,
+                                                                  mode=mode.value)
         runtime = runtime if seed is None else with_fields(runtime, seed=seed)
         check_output_folder(out, "replay", (EVENTS, SUMMARY, FIGURE), signature=(EVENTS,),
                             inputs={"config": config_path, "artefact": artefact, "bag": bag,
@@ -69,7 +70,7 @@ def replay(
         with removed_on_failure(out):
             report = replay_bag(cache, runtime, bag, out, ReplayOptions(
                 joint_topic=joint_topic, imu_topic=imu_topic, path_done_topic=path_done_topic,
-                imu_frame=imu_frame, allow_extra=ignore_extra_joints),
+                imu_frame=ImuFrame(imu_frame).value, allow_extra=ignore_extra_joints),
                 progress=None if quiet else terminal_messages())
             write_manifest(out, "replay", report.files.values(),
                            creator=f"hexcache {__version__}")
