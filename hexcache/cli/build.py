@@ -9,7 +9,8 @@ from typing import Annotated
 import typer
 
 from hexcache.build import build_cache, interrupt_on_signals
-from hexcache.cli.base import ConfigArg, choices, from_config, reported
+from hexcache.cli.base import ConfigArg, from_config, reported
+from hexcache.cli.usage import choices
 from hexcache.forest import terminal_progress
 from hexcache.output import check_output_file, removed_on_failure
 from hexrun.artefact.reader import is_artefact

@@ -11,7 +11,8 @@ import typer
 from rich.markup import escape
 
 from hexcache import __version__
-from hexcache.cli.base import ConfigArg, choices, config_and_robot, from_config, reported
+from hexcache.cli.base import ConfigArg, config_and_robot, from_config, reported
+from hexcache.cli.usage import choices
 from hexcache.output import (
     check_output_folder,
     prepare_folder,

@@ -11,7 +11,8 @@ import typer
 from hexcache import __version__
 from hexcache.bags.reader import DEFAULT_IMU_TOPIC, DEFAULT_JOINT_TOPIC, DEFAULT_PATH_DONE_TOPIC
 from hexcache.bags.replay import EVENTS, FIGURE, SUMMARY
-from hexcache.cli.base import ConfigArg, choices, from_config, reported
+from hexcache.cli.base import ConfigArg, from_config, reported
+from hexcache.cli.usage import choices
 from hexcache.output import check_output_folder, removed_on_failure, write_manifest
 from hexcache.progress import terminal_messages
 from hexrun.config import MODES, RuntimeConfig, load_config
