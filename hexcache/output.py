@@ -7,6 +7,7 @@ checked writable before work starts, and removed again when the command fails.""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -175,7 +176,7 @@ def write_manifest(folder: Path, command: str, files: Iterable[Path], *,
     Raises:
         OutputError: it cannot be written.
     """
-    names = sorted({str(Path(p).absolute().relative_to(folder.absolute()))
+    names = sorted({Path(os.path.relpath(Path(p).absolute(), folder.absolute())).as_posix()
                     for p in files})
     text = json.dumps({"format": "hexstab-output", "command": command, "creator": creator,
                        "files": names}, indent=2) + "\n"

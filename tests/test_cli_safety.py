@@ -18,7 +18,7 @@ from bag_helpers import bag_path, closed_loop, stream_records, write_bag
 from typer.testing import CliRunner
 
 from hexcache.cli import app
-from hexcache.output import MANIFEST
+from hexcache.output import MANIFEST, removed_on_failure
 from hexcache.validity import SLOWER_NOTE
 from hexrun.artefact.reader import load
 from hexrun.atomic import atomic_path, output_mode, write_text_atomically
@@ -83,6 +83,28 @@ def test_build_refuses_to_write_over_its_inputs(target: str, own_config: Path,
     what = "URDF" if target == "URDF" else "config"
     assert line == f"error: --out {out} is the {what} this command reads; choose another path"
     assert _snapshot(tmp_path) == before
+
+
+def test_build_refuses_its_cycle_file_and_a_failed_block_removes_what_it_made(
+        tmp_path: Path) -> None:
+    cycle = tmp_path / "cycle.csv"
+    assert run("record-cycle", CONFIG, "--out", cycle, "--samples", "16").exit_code == 0
+    before = cycle.read_bytes()
+    line = one_line(run("build", CONFIG, "--cycle", cycle, "--out", cycle, *TINY))
+    assert line == f"error: --out {cycle} is the cycle file this command reads; choose " \
+                   "another path"
+    assert cycle.read_bytes() == before
+    made = tmp_path / "a" / "b"
+    with pytest.raises(KeyboardInterrupt), removed_on_failure(made):  # Ctrl-C, too
+        made.mkdir(parents=True)
+        (made / "part.csv").write_text("x", encoding="utf-8")
+        raise KeyboardInterrupt
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cycle.csv"]
+    with removed_on_failure(tmp_path):  # a folder that was there stays when the block ends
+        pass
+    with pytest.raises(RuntimeError), removed_on_failure(tmp_path):  # or fails
+        raise RuntimeError
+    assert cycle.read_bytes() == before
 
 
 def test_record_cycle_and_inspect_refuse_their_inputs(own_config: Path, tmp_path: Path,
