@@ -431,6 +431,11 @@ def test_cli_experiment_writes_tables_csv_and_figures(tmp_path: Path, default_to
     again = tmp_path / "again"
     write_report(load_result(out), again)
     assert (again / "tables.md").read_text(encoding="utf-8") == text
+    from hexrun.atomic import output_mode
+
+    umask_mode = output_mode(tmp_path / "not-there")  # what open() gives a new file
+    assert {p.name: p.stat().st_mode & 0o7777 for p in out.iterdir() if p.is_file()} == {
+        p.name: umask_mode for p in out.iterdir() if p.is_file()}
     manifest = json.loads((out / "hexstab-output.json").read_text(encoding="utf-8"))
     assert manifest["command"] == "experiment"
     assert {"runs.csv", "tables.md", "summary.json", "fig8.png"} <= set(manifest["files"])
