@@ -113,6 +113,14 @@ def experiment(
             world_from_config,
         )
 
+        for option, given, other, other_given, why in (
+                ("--compute-scale", compute_scale, "--randomised", randomised,
+                 "set [experiment] compute_scale in the config instead"),
+                ("--scheduler", scheduler, "--randomised", randomised,
+                 "randomised runs are local"),
+                ("--bag", bag, "--scheduler", scheduler, "bags come from local runs only")):
+            if given is not None and other_given is not None:
+                raise typer.BadParameter(f"not with {other} ({why})", param_hint=option)
         config, robot = config_and_robot(config_path)
         if bag is not None:
             import rosbags  # noqa: F401  (fail now, not after the runs)
@@ -123,14 +131,6 @@ def experiment(
         scenarios = tuple(scenario or ()) or (KINDS if randomised is not None else ("plate",))
         _check_options(leg_names, robot.model.leg_names, scenarios, tuple(world.scenarios),
                        chosen, artefact)
-        for option, given, other, other_given, why in (
-                ("--compute-scale", compute_scale, "--randomised", randomised,
-                 "set [experiment] compute_scale in the config instead"),
-                ("--scheduler", scheduler, "--randomised", randomised,
-                 "randomised runs are local"),
-                ("--bag", bag, "--scheduler", scheduler, "bags come from local runs only")):
-            if given is not None and other_given is not None:
-                raise typer.BadParameter(f"not with {other} ({why})", param_hint=option)
         check_output_folder(out, "experiment", WRITES, signature=SIGNATURE, force=force,
                             inputs={"config": config_path, "artefact": artefact,
                                     "URDF": Path(config.robot.urdf_path)})
