@@ -331,6 +331,13 @@ def test_option_mistakes_are_named_as_options(runtime_artefact: Path, tmp_path: 
         (*experiment, "--conditions", "none", "--scenario", "bogus"):
             "error: --scenario: 'bogus' is not one of plate, ice, hole, push, slope",
         (*experiment, "--bag", "zip"): "error: --bag: 'zip' is not one of rosbag1, sqlite3, mcap",
+        ("experiment", CONFIG, "--out", out, "--randomised", "2", "--compute-scale", "2"):
+            "error: --compute-scale: not with --randomised (set [experiment] compute_scale in "
+            "the config instead)",
+        ("experiment", CONFIG, "--out", out, "--randomised", "2", "--scheduler", "tcp://h:1"):
+            "error: --scheduler: not with --randomised (randomised runs are local)",
+        ("experiment", CONFIG, "--out", out, "--bag", "mcap", "--scheduler", "tcp://h:1"):
+            "error: --bag: not with --scheduler (bags come from local runs only)",
         ("build", CONFIG, "--out", out, "--seeds", "0"):
             "error: --seeds: '0' should be greater than or equal to 1",
         ("build", CONFIG, "--out", out, "--seeds", "abc"):
