@@ -20,3 +20,7 @@ def main() -> None:
               f'pip install "hexstab[{_EXTRA[top]}]"', file=sys.stderr)
         raise SystemExit(1) from None
     app()
+
+
+if __name__ == "__main__":  # python -m hexcache.entry, as the console script
+    main()

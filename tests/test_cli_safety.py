@@ -432,3 +432,14 @@ def test_the_period_check_prints_the_artefacts_period_in_full(runtime_artefact: 
     assert shown is not None, str(err.value)
     assert float(shown.group(1)) == pytest.approx(cache.cycle_period, rel=1e-11)
     assert float(shown.group(1)) != pytest.approx(off.gait.period, rel=1e-9)
+
+
+def test_python_m_hexcache_entry_runs_the_command_line() -> None:
+    """It used to import the module and exit 0 without doing anything."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "hexcache.entry", "--version"], cwd=ROOT,
+                          capture_output=True, text=True, check=False, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert (done.returncode, done.stdout.split()[0]) == (0, "hexcache"), done.stderr
