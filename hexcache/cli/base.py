@@ -1,20 +1,38 @@
-"""The ``hexcache`` command line's common parts: the typer ``app``, the config argument, the
-config and robot loader, the check of a choice, and :func:`reported`, which turns a project
-error (:class:`~hexrun.errors.HexstabError`) into one line on stderr and exit code 1."""
+"""The ``hexcache`` command line's common parts: the typer ``app`` (its usage mistakes one line
+each: :mod:`hexcache.cli.usage`), the config argument, the config and robot loader, help text
+for a default taken from the config, and :func:`reported`, which turns a project error
+(:class:`~hexrun.errors.HexstabError`) into one line on stderr and exit code 1."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 from hexcache import __version__
+from hexcache.cli.usage import Group
 from hexrun.config import HexstabConfig, load_config
-from hexrun.errors import ConfigError, HexstabError
+from hexrun.config.docs import default_text
+from hexrun.config.param import Param, params_of
+from hexrun.errors import HexstabError
 from hexrun.model.robot import Robot, build_robot
+
+
+def from_config(declared: type | Sequence[Param], field: str, table: str) -> str:
+    """Help text for an option whose default is the config's ``[table]`` value of ``field``
+    (declared by the dataclass ``declared``, or among the ``declared`` parameters) and, when
+    the key may be left out, the value it then has."""
+    params = params_of(declared) if isinstance(declared, type) else declared
+    p = next(p for p in params if p.field == field)
+    unit = f" {p.unit.name}" if p.unit.name else ""
+    unset = ("" if p.required or p.default is None
+             else f"; {default_text(p)}{unit} if it has none")
+    return escape(f"default: the config's [{table}] {p.key}{unset}")
+
 
 app = typer.Typer(
     name="hexcache",
@@ -22,6 +40,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    cls=Group,
 )
 
 ConfigArg = Annotated[Path, typer.Argument(
@@ -86,10 +105,3 @@ def main(
 ) -> None:
     """Offline tools of hexstab: record gait cycles, build and inspect the stable cache."""
 
-
-def choice(option: str, value: str, choices: tuple[str, ...]) -> str:
-    """``value`` if it is one of ``choices``, else a :class:`~hexrun.errors.ConfigError`
-    naming ``option`` and the valid choices."""
-    if value not in choices:
-        raise ConfigError(option, value, f"one of {', '.join(choices)}")
-    return value
