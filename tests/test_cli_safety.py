@@ -396,6 +396,8 @@ def test_help_lists_choices_shows_flags_as_flags_and_escapes_brackets() -> None:
     assert "the config's [experiment] plain_walk_s; 60 s if it has none" in experiment
     assert "<tips|orientation|both>" in pages["build"] and "<flu|frd>" in pages["replay"]
     assert "--verify Re-check" in pages["inspect"]
+    for command in ("replay", "experiment"):  # the option is spelt as the folder is, too
+        assert "--artefact" in pages[command] and "--artifact" in pages[command]
 
 
 # ---------------------------------------------------------------- 3. the CLI's own figures

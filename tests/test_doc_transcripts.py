@@ -25,12 +25,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
-# Wall-clock figures a transcript shows but cannot promise: "in 3.0 s", "(14,300 nodes/s)",
+# Wall-clock figures a transcript shows but cannot promise: "in 3.0 s", "14,300 nodes/s",
 # an ISO timestamp. Simulated times ("detected at 3.486 s") are not masked.
 _MASKS = (
     (re.compile(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ"), "<when>"),
     (re.compile(r"\bin \d[\d,.]* s\b"), "in <wall> s"),
-    (re.compile(r"\(\d[\d,.]* nodes/s\)"), "(<rate> nodes/s)"),
+    (re.compile(r"\b\d[\d,.]* nodes/s\b"), "<rate> nodes/s"),
 )
 
 
@@ -163,8 +163,9 @@ def test_the_matcher_needs_every_line() -> None:
     assert not matches(["a", "...", "c"], ["a", "b"])
     assert not matches(["a"], ["a", "b"])
     assert matches(["ab...)"], ["abc)"]) and not matches(["ab...)"], ["ac)"])
-    assert _mask("built 1 in 2 trees in 3.0 s (14,300 nodes/s)", Path("/x")) == \
-        "built 1 in 2 trees in <wall> s (<rate> nodes/s)"
+    line = "built 1 in 2 trees in 3.0 s (the forest in 2.10 s: 14,300 nodes/s)"
+    assert _mask(line, Path("/x")) == \
+        "built 1 in 2 trees in <wall> s (the forest in <wall> s: <rate> nodes/s)"
     assert _mask("detected at   3.486 s", Path("/x")) == "detected at   3.486 s"
 
 

@@ -14,7 +14,7 @@ from hexrun.errors import ConfigError, SimulationError
 from hexrun.model.robot import Robot
 from hexsim.experiment.analysis.bootstrap import intervals, paired, resampled_means
 from hexsim.experiment.analysis.metrics import is_early
-from hexsim.experiment.scenario.conflicts import event_conflicts
+from hexsim.experiment.scenario.conflicts import event_conflicts, fit_event
 from hexsim.experiment.scenario.draws import (
     MAX_REDRAWS,
     draw_trial,
@@ -132,3 +132,22 @@ def test_paired_values_skip_slips_a_condition_lacks_and_keep_nans() -> None:
     assert v.shape == (2, 2) and math.isnan(v[1, 1])
     means = resampled_means(v, resamples=50)
     assert np.all(np.isfinite(means[:, 0]))
+
+
+def test_an_event_is_cut_back_from_the_feet_that_would_meet_it_first(
+        robot: Robot, default_config: HexstabConfig) -> None:
+    gait = TripodGait(robot, default_config.gait)
+    legs = robot.model.leg_names
+    fh = np.array([[(m * 0.2 + j, 0.0) for m in range(4)] for j in range(len(legs))])
+    trial = Trial(legs[0], "none", touchdown=1)
+    start = np.array([(5.0 + j, 5.0) for j in range(len(legs))])
+    start[2] = (0.2, 0.09)  # a neighbour stands beside the intended foothold
+    wide = Event(Terrain((PlateConfig((0.2, 0.05), (0.1, 0.3), 0.002, 0.05),)), (0,), None, 0.0)
+    assert event_conflicts(wide, trial, 1, gait, fh, 0.01, start) is not None
+    cut = fit_event(wide, trial, 1, gait, fh, 0.01, start)
+    plate = cut.terrain.plates[0]
+    assert plate.centre[1] + plate.size[1] / 2 == pytest.approx(0.09 - 0.01, abs=2e-3)  # at it
+    assert plate.size[0] == pytest.approx(0.1)  # the other side kept
+    assert event_conflicts(cut, trial, 1, gait, fh, 0.01, start) is None
+    push = Event(Terrain(), (0,), None, 0.0)
+    assert fit_event(push, trial, 1, gait, fh, 0.01, start) is push

@@ -39,7 +39,8 @@ def experiment(
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSV, tables and figures.",
                                       show_default=False)],
     artefact: Annotated[Path | None, typer.Option(
-        metavar="FILE", help="Cache artefact (HDF5); needed for the conditions "
+        "--artefact", "--artifact", metavar="FILE", help="Cache artefact (HDF5; either "
+        "spelling); needed for the conditions "
                              f"{', '.join(STABILISER_CONDITIONS)}.")]
     = None,
     legs: Annotated[list[str] | None, typer.Option(

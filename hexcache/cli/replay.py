@@ -24,8 +24,9 @@ ImuFrame = choices("ImuFrame", IMU_FRAMES)
 
 def replay(
     config_path: ConfigArg,
-    artefact: Annotated[Path, typer.Option(metavar="FILE", help="Cache artefact (HDF5).",
-                                           show_default=False)],
+    artefact: Annotated[Path, typer.Option(
+        "--artefact", "--artifact", metavar="FILE", help="Cache artefact (HDF5; the option "
+        "may be spelt either way).", show_default=False)],
     bag: Annotated[Path, typer.Option(
         metavar="BAG", help="ROS 1 .bag file, or rosbag2 folder (sqlite3 or MCAP).",
         show_default=False)],

@@ -35,6 +35,7 @@ def slip_row(setup: Setup, ep: Episode) -> dict[str, Any]:
     plan_times = [float(e["plan_time_s"]) for e in attempts if "plan_time_s" in e]
     t0 = ep.t_onset
     where = _event_xy(ep)
+    extent = _event_size(ep)
     return {
         "leg": tr.leg, "condition": tr.condition, "trial": tr.trial, "seed": tr.seed,
         "offset_x_m": tr.offset[0], "offset_y_m": tr.offset[1],
@@ -43,6 +44,7 @@ def slip_row(setup: Setup, ep: Episode) -> dict[str, Any]:
         "friction": setup.scenario.friction if tr.friction is None else tr.friction,
         "noise": tr.noise, "redraws": tr.redraws,
         "event_x_m": where[0], "event_y_m": where[1],
+        "event_size_x_m": extent[0], "event_size_y_m": extent[1],
         "t_onset_s": ep.t_onset - ep.t_walk,
         "sigma_roll_deg": stats.sigma_roll, "sigma_pitch_deg": stats.sigma_pitch,
         "peak_roll_deg": stats.peak_roll, "peak_pitch_deg": stats.peak_pitch,
@@ -103,6 +105,17 @@ def _event_xy(ep: Episode) -> tuple[float, float]:
         return terrain.hole.centre
     push = ep.event.push
     return (float(push.at_in_body[0]), math.nan) if push is not None else (math.nan, math.nan)
+
+
+def _event_size(ep: Episode) -> tuple[float, float]:
+    """The trial leg's plate's or the hole's edge lengths [m] (cut back from other feet by
+    the placement rule), nan for a push."""
+    terrain = ep.event.terrain
+    if terrain.plates:
+        return terrain.plates[0].size
+    if terrain.hole is not None:
+        return terrain.hole.size
+    return (math.nan, math.nan)
 
 
 def traces_of(ep: Episode) -> dict[str, np.ndarray]:

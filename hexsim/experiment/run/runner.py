@@ -48,7 +48,7 @@ from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
-from hexsim.experiment.scenario.conflicts import event_conflicts
+from hexsim.experiment.scenario.conflicts import event_conflicts, fit_event
 from hexsim.experiment.scenario.event import Scenario, Timing
 from hexsim.experiment.scenario.placement import (
     Event,
@@ -154,13 +154,18 @@ class Setup:
 
     def event_for(self, trial: Trial) -> Event:
         """The event of ``trial``: bare ground for a plain-floor walk, else placed on the
-        leg's measured foothold (:func:`~hexsim.experiment.scenario.placement.place_event`)."""
+        leg's measured foothold (:func:`~hexsim.experiment.scenario.placement.place_event`)
+        and cut back from the feet that would meet it first
+        (:func:`~hexsim.experiment.scenario.conflicts.fit_event`)."""
         if trial.leg is None:
             return Event(self.bare, (), None, math.nan)
         if self.footholds is None or self.scale is None:
             raise ValueError("Setup.footholds is needed for runs with an event "
                              "(Setup.with_footholds)")
-        return place_event(self.scenario, trial, self.gait, self.footholds, self.scale)
+        n = self.scenario.touchdown if trial.touchdown is None else trial.touchdown
+        return fit_event(place_event(self.scenario, trial, self.gait, self.footholds,
+                                     self.scale), trial, n, self.gait, self.footholds,
+                         self.scale.foot_radius, self.start_xy)
 
     def placement_problem(self, trial: Trial) -> str | None:
         """Why ``trial``'s event would meet a foot other than the one meant, or meet it

@@ -12,11 +12,16 @@ no area and always passes. A draw that fails is drawn again from its stream
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from hexgait import TripodGait
 from hexsim.experiment.scenario.placement import Event
 from hexsim.experiment.scenario.trial import Trial
+
+CLEARANCE = 1e-3
+"""How far a cut leaves the event from a foot's sphere [m] (1 mm: off it, not touching)."""
 
 
 def _areas(event: Event) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -31,6 +36,78 @@ def _areas(event: Event) -> list[tuple[np.ndarray, np.ndarray]]:
 def _inside(xy: np.ndarray, centre: np.ndarray, half: np.ndarray, margin: float) -> bool:
     """Whether ``xy`` lies within the box grown by ``margin`` (negative: shrunk)."""
     return bool(np.all(np.abs(xy - centre) <= half + margin))
+
+
+def _earlier_feet(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
+                  footholds: np.ndarray, start_xy: np.ndarray | None) -> list[np.ndarray]:
+    """Where feet stand before the intended landing: every foot at the start, and every
+    landing up to the intended one's time except the intended landings themselves."""
+    legs = gait.robot.model.leg_names
+    t_land = gait.landing_time(trial.leg, touchdown)  # type: ignore[arg-type]
+    n = min(touchdown, footholds.shape[1] - 1)
+    out = [] if start_xy is None else list(np.asarray(start_xy))
+    for j, leg in enumerate(legs):
+        for m in range(footholds.shape[1]):
+            if gait.landing_time(leg, m) > t_land + 1e-9:
+                break
+            if not (j in event.legs and m == n):
+                out.append(footholds[j, m])
+    return out
+
+
+def _cut(lo: np.ndarray, hi: np.ndarray, target: np.ndarray, p: np.ndarray,
+         r: float) -> tuple[np.ndarray, np.ndarray]:
+    """The box [lo, hi] cut back on one side so that a foot of radius ``r`` at ``p`` is off
+    it, keeping ``target``: the side that keeps the most area (no cut that loses target)."""
+    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    for axis in (0, 1):
+        for side, bound in ((1, p[axis] - r - CLEARANCE), (-1, p[axis] + r + CLEARANCE)):
+            a, b = lo.copy(), hi.copy()
+            if side == 1 and bound > target[axis]:
+                b[axis] = min(b[axis], bound)
+            elif side == -1 and bound < target[axis]:
+                a[axis] = max(a[axis], bound)
+            else:
+                continue
+            area = float(np.prod(np.maximum(b - a, 0.0)))
+            if best is None or area > best[0]:
+                best = (area, a, b)
+    return (lo, hi) if best is None else (best[1], best[2])
+
+
+def fit_event(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
+              footholds: np.ndarray, foot_radius: float,
+              start_xy: np.ndarray | None = None) -> Event:
+    """``event`` with each plate, patch or hole cut back, one side at a time, until no foot
+    that stands or lands before the intended landing overlaps it, each keeping its own
+    intended foothold (the sizes the scenario derives are an upper bound; a neighbour's
+    track can make them smaller on this robot). A push is returned as it is."""
+    t = event.terrain
+    if trial.leg is None or (not t.plates and t.hole is None):
+        return event
+    feet = _earlier_feet(event, trial, touchdown, gait, footholds, start_xy)
+    n = min(touchdown, footholds.shape[1] - 1)
+    targets = [footholds[j, n] for j in event.legs]
+
+    def fitted(centre: tuple[float, float], size: tuple[float, float],
+               target: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
+        lo = np.asarray(centre) - np.asarray(size) / 2
+        hi = np.asarray(centre) + np.asarray(size) / 2
+        for p in feet:
+            if np.all(p >= lo - foot_radius) and np.all(p <= hi + foot_radius):
+                lo, hi = _cut(lo, hi, target, p, foot_radius)
+        c, e = (lo + hi) / 2, np.maximum(hi - lo, 1e-6)
+        return (float(c[0]), float(c[1])), (float(e[0]), float(e[1]))
+
+    plates = []
+    for k, plate in enumerate(t.plates):
+        c, e = fitted(plate.centre, plate.size, targets[min(k, len(targets) - 1)])
+        plates.append(replace(plate, centre=c, size=e))
+    hole = t.hole
+    if hole is not None:
+        c, e = fitted(hole.centre, hole.size, targets[0])
+        hole = replace(hole, centre=c, size=e)
+    return event._replace(terrain=replace(t, plates=tuple(plates), hole=hole))
 
 
 def event_conflicts(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
