@@ -37,8 +37,9 @@ def test_hexrun_import_pulls_in_no_workstation_packages() -> None:
 CORE = {"numpy", "h5py", "ompl"}
 LAZY = {
     "numba",  # a compiled kernel, when installed
-    "rclpy", "builtin_interfaces", "diagnostic_msgs", "geometry_msgs", "sensor_msgs",
-    "std_msgs", "trajectory_msgs",  # the ROS 2 node's (hexrun.ros.node), from ROS 2 itself
+    "rclpy", "builtin_interfaces", "diagnostic_msgs", "geometry_msgs", "rcl_interfaces",
+    "sensor_msgs", "std_msgs", "trajectory_msgs",  # the ROS 2 node's (hexrun.ros.node), from
+    # ROS 2 itself (extra ros2; rcl_interfaces comes with rclpy: the parameter descriptors)
     "rosbags",  # hexrun.ros.types' type stores, when asked for (extra ros)
 }
 

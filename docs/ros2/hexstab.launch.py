@@ -1,33 +1,30 @@
-"""ROS 2 launch example for the hexstab node (untested here: no ROS 2 on these machines).
+"""ROS 2 launch file for hexstab-node, for a robot computer with a ROS 2 install (launch and
+launch_ros are not on PyPI: without them, start ``hexstab-node --ros-args --params-file
+hexstab.yaml`` directly, docs/ros2.md).
 
-Copy it into your robot's launch folder and set the paths. The node is a Python module of
-hexstab, so it is started as a process in the Python environment where hexstab is installed
-(``pip install -e .`` next to your ROS 2 Python), not as a package executable.
+``ros2 launch hexstab.launch.py params:=/path/hexstab.yaml``. hexstab is a pip package, not an
+ament one: the node is started as the ``hexstab-node`` script of the Python environment where
+``pip install -e '.[ros2]'`` put it (the ``executable`` argument; default: found on PATH).
 """
 
+import shutil
+
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
 
 
 def generate_launch_description() -> LaunchDescription:
-    artefact = LaunchConfiguration("artefact")
-    config = LaunchConfiguration("config")
     return LaunchDescription([
-        DeclareLaunchArgument("artefact", description="the hexstab cache (HDF5)"),
-        DeclareLaunchArgument("config", default_value="",
-                              description="a hexstab TOML whose [runtime] gives the defaults"),
-        DeclareLaunchArgument("python", default_value="python3"),
-        ExecuteProcess(
-            cmd=[LaunchConfiguration("python"), "-m", "hexrun.ros.node", "--ros-args",
-                 "-r", "__node:=hexstab",
-                 "-p", ["artefact:=", artefact],
-                 "-p", ["config:=", config],
-                 "-p", "joint_topic:=/joint_states",
-                 "-p", "imu_topic:=/imu/data",
-                 "-p", "imu_frame:=flu",
-                 "-p", "plan_budget_s:=0.05",
-                 # the node publishes ~/joint_trajectory: point your controller at it
-                 "-r", "~/joint_trajectory:=/joint_trajectory_controller/joint_trajectory"],
-            output="screen"),
+        DeclareLaunchArgument("params", description="the node's YAML parameter file"),
+        DeclareLaunchArgument("executable",
+                              default_value=shutil.which("hexstab-node") or "hexstab-node",
+                              description="the hexstab-node script"),
+        DeclareLaunchArgument("trajectory_topic",
+                              default_value="/joint_trajectory_controller/joint_trajectory",
+                              description="the joint_trajectory_controller's command topic"),
+        Node(executable=LaunchConfiguration("executable"), name="hexstab", output="screen",
+             parameters=[LaunchConfiguration("params")],
+             remappings=[("~/joint_trajectory", LaunchConfiguration("trajectory_topic"))]),
     ])

@@ -3,7 +3,9 @@ joint and IMU messages go to one :class:`~hexrun.stabiliser.Stabiliser` in heade
 (:class:`~hexrun.ros.feed.StabiliserFeed`); a recovery path counts as executed when the bag's
 path-done topic says so, or else its planned duration after the decision. Written into the
 output folder, each file atomically: ``events.jsonl`` (the stabiliser's own event log),
-``summary.json`` and ``replay.png`` (roll and pitch with the detection and recovery bands)."""
+``summary.json``, ``plans.json`` (every recovery path handed out, as the ROS 2 node publishes
+it on ``~/joint_trajectory``) and ``replay.png`` (roll and pitch with the detection and recovery
+bands)."""
 
 from __future__ import annotations
 
@@ -29,9 +31,9 @@ from hexrun.config import RuntimeConfig
 from hexrun.events import EventLog
 from hexrun.geometry import roll_pitch_from_quaternion
 from hexrun.ros.feed import StabiliserFeed
-from hexrun.stabiliser import Stabiliser
+from hexrun.stabiliser import Decision, Kind, Stabiliser
 
-EVENTS, SUMMARY, FIGURE = "events.jsonl", "summary.json", "replay.png"
+EVENTS, SUMMARY, PLANS, FIGURE = "events.jsonl", "summary.json", "plans.json", "replay.png"
 
 
 @dataclass(frozen=True)
@@ -82,7 +84,7 @@ def replay_bag(cache: StableCache, runtime: RuntimeConfig, bag: str | Path, out:
     if opts.plot:
         from hexcache.bags.figure import require_matplotlib
         require_matplotlib()
-    files = {"events": folder / EVENTS, "summary": folder / SUMMARY}
+    files = {"events": folder / EVENTS, "summary": folder / SUMMARY, "plans": folder / PLANS}
     with atomic_output(files["events"]) as tmp_events, \
             open_bag(bag, cache.joint_names, joint_topic=opts.joint_topic,
                      imu_topic=opts.imu_topic, path_done_topic=opts.path_done_topic,
@@ -93,30 +95,55 @@ def replay_bag(cache: StableCache, runtime: RuntimeConfig, bag: str | Path, out:
         imu_t: list[float] = []
         imu_rp: list[tuple[float, float]] = []
         first = math.nan
+        plans = _Plans(cache.joint_names)
         try:
             for s in streams.samples(progress):
                 if math.isnan(first):
                     first = s.t
                 if s.kind == "joints":
-                    feed.joints(s.t, s.value)
+                    plans.note(feed.joints(s.t, s.value))
                 elif s.kind == "imu":
-                    feed.imu(s.t, s.value)
+                    plans.note(feed.imu(s.t, s.value))
                     imu_t.append(s.t)
                     imu_rp.append(roll_pitch_from_quaternion(*s.value))
                 else:
-                    feed.path_done(s.t)
+                    plans.note([feed.path_done(s.t)])
         finally:
             stab.close()
         summary = _summary(streams, feed, _read_events(tmp_events), dict(stab.log.counts),
                            first, imu_t, runtime)
     with atomic_output(files["summary"]) as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    with atomic_output(files["plans"]) as tmp:
+        tmp.write_text(json.dumps(plans.plans) + "\n", encoding="utf-8")
     if opts.plot:
         from hexcache.bags.figure import plot_replay
         files["figure"] = plot_replay(folder / FIGURE, np.array(imu_t), np.array(imu_rp),
                                       summary, (cache.constraints.roll_limit,
                                                 cache.constraints.pitch_limit))
     return ReplayReport(summary, files)
+
+
+class _Plans:
+    """The recovery paths handed out, each once, as the ROS 2 node's JointTrajectory carries
+    them: t [s] of the decision, plan_id, the joint names, the points' positions (the
+    decision's ``command`` when it has one, else its ``path``) [rad] and times from the
+    start [s]."""
+
+    def __init__(self, joint_names: tuple[str, ...]) -> None:
+        self.joint_names = list(joint_names)
+        self.plans: list[dict[str, Any]] = []
+        self._plan_id = 0
+
+    def note(self, decisions: list[Decision]) -> None:
+        for d in decisions:
+            if d.kind is Kind.RECOVER and d.plan_id != self._plan_id and d.path is not None:
+                self._plan_id = d.plan_id
+                positions = d.path if d.command is None else d.command
+                self.plans.append({"t": d.t, "plan_id": d.plan_id,
+                                   "joint_names": self.joint_names,
+                                   "positions": np.asarray(positions).tolist(),
+                                   "times": np.asarray(d.times).tolist()})
 
 
 def _read_events(path: Path) -> list[dict[str, Any]]:

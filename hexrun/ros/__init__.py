@@ -1,6 +1,7 @@
-"""ROS adapters of hexrun: message conversion, feeding a stabiliser from message streams, and
-a ROS 2 node (:mod:`hexrun.ros.node`, which alone imports rclpy). Nothing here imports
-rosbags or rclpy at import time."""
+"""ROS adapters of hexrun: message conversion, feeding a stabiliser from message streams, the
+node's parameter declarations and gait commands, and a ROS 2 node (:mod:`hexrun.ros.node`,
+which alone imports rclpy, when it runs). Nothing here imports rosbags or rclpy at import
+time."""
 
 from hexrun.ros.feed import StabiliserFeed as StabiliserFeed
 from hexrun.ros.messages import IMU_FRAMES as IMU_FRAMES

@@ -158,8 +158,9 @@ def _mul(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, f
 # --------------------------------------------------------------------------- output
 def joint_trajectory(decision: Any, joint_names: Sequence[str], types: MessageTypes,
                      frame_id: str = "") -> Any:
-    """A ``recover`` decision as trajectory_msgs/JointTrajectory: one point per path state,
-    ``time_from_start`` the decision's ``times`` [s], header stamped with the decision time.
+    """A ``recover`` decision as trajectory_msgs/JointTrajectory: one point per path state
+    (its ``command`` when the decision has one, else its ``path``), ``time_from_start`` the
+    decision's ``times`` [s], header stamped with the decision time.
 
     Raises:
         MessageError: not a ``recover`` decision, or its path does not fit ``joint_names``.
@@ -167,7 +168,8 @@ def joint_trajectory(decision: Any, joint_names: Sequence[str], types: MessageTy
     path, times = getattr(decision, "path", None), getattr(decision, "times", None)
     if str(getattr(decision, "kind", "")) != "recover" or path is None or times is None:
         raise MessageError("only a recover decision (with a path) becomes a JointTrajectory")
-    path = np.asarray(path, dtype=float)
+    command = getattr(decision, "command", None)  # the path less the servos' sag, if set
+    path = np.asarray(path if command is None else command, dtype=float)
     times = np.asarray(times, dtype=float)
     if path.ndim != 2 or path.shape[1] != len(joint_names) or times.shape != path.shape[:1]:
         raise MessageError(f"path {path.shape} and times {times.shape} do not fit "
@@ -185,16 +187,26 @@ _LEVELS = {"continue": 0, "resume": 0, "recover": 1, "hold": 1, "fault": 2}
 """diagnostic_msgs/DiagnosticStatus level per decision kind: OK, WARN, ERROR."""
 
 
-def decision_status(decision: Any, types: MessageTypes, name: str = "hexstab") -> Any:
-    """Any decision as diagnostic_msgs/DiagnosticStatus: ``message`` is the kind; ``values``
-    hold t [s], kind, reason, phase (empty unless ``resume``) and plan_id."""
+def decision_status(decision: Any, types: MessageTypes, name: str = "hexstab",
+                    hardware_id: str = "", input_t: float | None = None) -> Any:
+    """Any decision as diagnostic_msgs/DiagnosticStatus: level OK (continue, resume), WARN
+    (recover, hold) or ERROR (fault); ``message`` is the kind; ``values`` hold t [s], kind,
+    reason, phase (empty unless ``resume``), plan_id, t_detect [s] (empty unless known),
+    planning_calls, executed_paths, terminal and, when given, input_t: the stamp [s] of the
+    message that caused the decision (a repeated ``recover`` keeps its first ``t``)."""
     kind = str(decision.kind)
     phase = "" if decision.phase is None else f"{decision.phase:.6f}"
+    t_detect = float(getattr(decision, "t_detect", math.nan))
     values = [types.KeyValue(key=k, value=v) for k, v in (
         ("t", f"{float(decision.t):.9f}"), ("kind", kind), ("reason", decision.reason),
-        ("phase", phase), ("plan_id", str(decision.plan_id)))]
+        ("phase", phase), ("plan_id", str(decision.plan_id)),
+        ("t_detect", f"{t_detect:.9f}" if math.isfinite(t_detect) else ""),
+        ("planning_calls", str(getattr(decision, "planning_calls", 0))),
+        ("executed_paths", str(getattr(decision, "executed_paths", 0))),
+        ("terminal", str(bool(getattr(decision, "terminal", False))).lower()),
+        *([] if input_t is None else [("input_t", f"{float(input_t):.9f}")]))]
     return types.DiagnosticStatus(level=types.byte(_LEVELS.get(kind, 2)), name=name,
-                                  message=kind, hardware_id="", values=values)
+                                  message=kind, hardware_id=hardware_id, values=values)
 
 
 def joint_state(t: float, joint_names: Sequence[str], q: Any, types: MessageTypes,
