@@ -162,7 +162,8 @@ def test_every_decision_has_a_status(types: MessageTypes, kind: Kind, level: int
     values = {kv.key: kv.value for kv in msg.values}
     assert (msg.level, msg.message, values["kind"], values["reason"]) == (level, kind.value,
                                                                          kind.value, "why")
-    assert values["phase"] == ("0.250000" if phase else "")
+    assert values["phase"] == ("0.25" if phase else "")
+    assert (values["detected"], values["states_checked"]) == ("false", "")
     assert float(values["t"]) == 7.5
 
 

@@ -291,7 +291,7 @@ def test_a_slip_streamed_over_dds_gets_replays_statuses_and_plan(
     key = ("message", "t", "reason", "phase", "plan_id")
     got = [tuple(s[k] for k in key) for s in statuses]
     want = [(str(d.kind), f"{d.t:.9f}", d.reason,
-             "" if d.phase is None else f"{d.phase:.6f}", str(d.plan_id)) for d in expected]
+             "" if d.phase is None else repr(d.phase), str(d.plan_id)) for d in expected]
     assert got == want
     kinds = [k for k, _ in itertools.groupby(s["message"] for s in statuses)]
     start = kinds.index("continue")
@@ -329,7 +329,7 @@ def test_a_slip_streamed_over_dds_gets_replays_statuses_and_plan(
     assert [c.split()[0] for c in tester.gait_commands] == ["hold", "walk", "hold", "resume"]
     command, fields = parse_gait_command(tester.gait_commands[-1])
     assert (command, fields["gait"]) == ("resume", "tripod")
-    assert float(fields["phase"]) == pytest.approx(float(resume["phase"]), abs=1e-6)
+    assert fields["phase"] == resume["phase"]
     assert fields["t"] == resume["t"]
 
     assert node.stop(signal.SIGINT) == 0

@@ -4,7 +4,8 @@ line the ROS 2 node publishes (std_msgs/String) whenever it changes.
 Three commands, each a line of space-separated fields, the command first:
 ``walk t=T`` (walk on from your own phase), ``hold t=T`` (hold the pose: a recovery or a
 fault) and ``resume t=T phase=P gait=G`` (walk again from phase ``P`` in [0, 1) of gait
-``G``). ``T`` is the decision's time on the sensors' clock [s]. docs/ros2.md.
+``G``). ``T`` is the decision's time on the sensors' clock [s], ``P`` exact (``repr``).
+docs/ros2.md.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ class GaitCommands:
         kind, t = str(decision.kind), float(decision.t)
         if kind == RESUME and decision.phase is not None:
             self.state = WALK
-            return f"{RESUME} t={t:.9f} phase={float(decision.phase):.9f} gait={self.gait}"
+            return f"{RESUME} t={t:.9f} phase={float(decision.phase)!r} gait={self.gait}"
         want = WALK if kind == "continue" else HOLD
         if want == self.state:
             return None

@@ -191,12 +191,15 @@ def decision_status(decision: Any, types: MessageTypes, name: str = "hexstab",
                     hardware_id: str = "", input_t: float | None = None) -> Any:
     """Any decision as diagnostic_msgs/DiagnosticStatus: level OK (continue, resume), WARN
     (recover, hold) or ERROR (fault); ``message`` is the kind; ``values`` hold t [s], kind,
-    reason, phase (empty unless ``resume``), plan_id, t_detect [s] (empty unless known),
-    planning_calls, executed_paths, terminal and, when given, input_t: the stamp [s] of the
-    message that caused the decision (a repeated ``recover`` keeps its first ``t``)."""
+    reason, phase (exact, ``repr``; empty unless ``resume``), plan_id, t_detect [s] (empty
+    unless known), planning_calls, executed_paths, terminal, detected (this call detected a
+    slip), states_checked (by this call's planning attempt; empty if it made none) and, when
+    given, input_t: the stamp [s] of the message that caused the decision (a repeated
+    ``recover`` keeps its first ``t``)."""
     kind = str(decision.kind)
-    phase = "" if decision.phase is None else f"{decision.phase:.6f}"
+    phase = "" if decision.phase is None else repr(float(decision.phase))
     t_detect = float(getattr(decision, "t_detect", math.nan))
+    attempt = getattr(decision, "attempt", None)
     values = [types.KeyValue(key=k, value=v) for k, v in (
         ("t", f"{float(decision.t):.9f}"), ("kind", kind), ("reason", decision.reason),
         ("phase", phase), ("plan_id", str(decision.plan_id)),
@@ -204,6 +207,8 @@ def decision_status(decision: Any, types: MessageTypes, name: str = "hexstab",
         ("planning_calls", str(getattr(decision, "planning_calls", 0))),
         ("executed_paths", str(getattr(decision, "executed_paths", 0))),
         ("terminal", str(bool(getattr(decision, "terminal", False))).lower()),
+        ("detected", str(bool(getattr(decision, "detected", False))).lower()),
+        ("states_checked", "" if attempt is None else str(int(attempt.states_checked))),
         *([] if input_t is None else [("input_t", f"{float(input_t):.9f}")]))]
     return types.DiagnosticStatus(level=types.byte(_LEVELS.get(kind, 2)), name=name,
                                   message=kind, hardware_id=hardware_id, values=values)

@@ -31,6 +31,7 @@ from hexrun.ros.messages import (
     decision_status,
     imu_orientation,
     joint_trajectory,
+    stamp_to_seconds,
 )
 from hexrun.ros.parameters import (
     NODE_PARAMS,
@@ -192,7 +193,7 @@ def _make_node() -> Any:
     from rclpy.node import Node
     from rclpy.qos import QoSDurabilityPolicy, QoSProfile, qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState
-    from std_msgs.msg import String
+    from std_msgs.msg import Header, String
     from trajectory_msgs.msg import JointTrajectory
 
     class StabiliserNode(Node):  # type: ignore[misc]
@@ -207,7 +208,8 @@ def _make_node() -> Any:
             self.types = rclpy_types()
             self.hardware_id = p.hardware_id or robot_name(self.cache.urdf_text)
             self.stab = Stabiliser(self.cache, runtime, log=EventLog(p.event_log))
-            self.feed = StabiliserFeed(self.stab)
+            self.feed = StabiliserFeed(self.stab, path_done="reported" if p.path_done_topic
+                                       else "planned")
             self.adapt = JointStateAdapter(self.cache.joint_names,
                                            allow_extra=p.allow_extra_joints)
             self.imu_frame = p.imu_frame
@@ -219,6 +221,8 @@ def _make_node() -> Any:
             self.create_subscription(JointState, p.joint_topic, self._on_joints,
                                      qos_profile_sensor_data)
             self.create_subscription(Imu, p.imu_topic, self._on_imu, qos_profile_sensor_data)
+            if p.path_done_topic:
+                self.create_subscription(Header, p.path_done_topic, self._on_path_done, 10)
             self._plan_id = 0
             self._warned: dict[str, float] = {}
             self.get_logger().info(
@@ -242,6 +246,14 @@ def _make_node() -> Any:
                 return
             self._publish(self.feed.imu(reading.t, reading.quat), reading.t)
 
+        def _on_path_done(self, msg: Any) -> None:
+            try:
+                t = stamp_to_seconds(msg.stamp)
+            except HexstabError as exc:
+                self._warn(exc)
+                return
+            self._publish([self.feed.path_done(t)], t)
+
         def _warn(self, exc: Exception) -> None:
             """A warning for a refused message, at most every WARN_EVERY_S for each
             problem (rclpy's own throttle is per line of code: one problem would hide
@@ -256,9 +268,11 @@ def _make_node() -> Any:
 
         def _publish(self, decisions: list[Any], input_t: float) -> None:
             for d in decisions:
-                self.status.publish(decision_status(d, self.types, name=self.get_name(),
-                                                    hardware_id=self.hardware_id,
-                                                    input_t=input_t))
+                status = decision_status(d, self.types, name=self.get_name(),
+                                         hardware_id=self.hardware_id, input_t=input_t)
+                status.values.append(self.types.KeyValue(key="mode",
+                                                         value=self.feed.stab.mode.value))
+                self.status.publish(status)
                 if d.kind is Kind.RECOVER and d.plan_id != self._plan_id:
                     self._plan_id = d.plan_id
                     msg = joint_trajectory(d, self.cache.joint_names, self.types)

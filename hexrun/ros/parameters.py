@@ -41,6 +41,10 @@ class NodeParams:
                              kind=STRING, unit_text="topic", default="/joint_states")
     imu_topic: str = param("imu_topic", "sensor_msgs/Imu input (sensor-data QoS)",
                            kind=STRING, unit_text="topic", default="/imu/data")
+    path_done_topic: str | None = param(
+        "path_done_topic", "std_msgs/Header reports of the executor that a recovery path is "
+        "done (reliable QoS); none: a path counts as done its planned duration after the "
+        "decision", kind=STRING, unit_text="topic", default=None, default_text="none")
     imu_frame: str = param("imu_frame", "`flu`: REP-103; `frd`: an NED/FRD AHRS, converted "
                            "(docs/frames.md)", kind=STRING, choices=IMU_FRAMES, default="flu")
     allow_extra_joints: bool = param(
