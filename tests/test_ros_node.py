@@ -18,8 +18,6 @@ import json
 import math
 import os
 import signal
-import subprocess
-import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator
@@ -28,7 +26,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from bag_helpers import LEVEL, bag_path, closed_loop, stream_records, t_of, write_bag
+from bag_helpers import bag_path, closed_loop, stream_records, t_of, write_bag
 
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
@@ -38,14 +36,14 @@ from hexrun.ros.gait_command import GaitCommands, parse_gait_command
 from hexrun.ros.messages import imu_message, joint_state
 from hexrun.ros.types import seconds_to_stamp
 from hexrun.stabiliser import Stabiliser
+from hexsim.ros2.link import WAIT_S, StabiliserLink
+from hexsim.ros2.process import NodeProcess, domain_id
 
 try:
-    import rclpy
+    import rclpy  # noqa: F401
     with warnings.catch_warnings():  # lark, rosidl's parser, imports the deprecated sre_parse
         warnings.simplefilter("ignore", DeprecationWarning)
         import rosidl_generator_py  # noqa: F401
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSDurabilityPolicy, QoSProfile, qos_profile_sensor_data
 except ImportError:
     if os.environ.get("CI"):
         raise
@@ -53,172 +51,6 @@ except ImportError:
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "phantomx_tripod.toml"
-_DOMAINS = itertools.count()
-WAIT_S = 30.0  # [s] the most any answer may take (a loaded machine); never a measured time
-
-
-def domain_id() -> int:
-    """A ROS domain of this test's own: five per process, chosen by the pid, so that parallel
-    runs (and other helpers' tests) do not hear each other; in 100..224."""
-    return 100 + (os.getpid() % 25) * 5 + next(_DOMAINS) % 5
-
-
-def _yaml(params: dict[str, Any]) -> str:
-    """A ROS 2 parameter file for node ``hexstab``: ``runtime.KEY`` nested as ``runtime:``."""
-    lines = ["hexstab:", "  ros__parameters:"]
-    nested: dict[str, Any] = {}
-    for key, value in params.items():
-        if key.startswith("runtime."):
-            nested[key.removeprefix("runtime.")] = value
-        else:
-            lines.append(f"    {key}: {json.dumps(value)}")
-    if nested:
-        lines.append("    runtime:")
-        lines += [f"      {k}: {json.dumps(v)}" for k, v in nested.items()]
-    return "\n".join(lines) + "\n"
-
-
-class NodeProcess:
-    """``python -m hexrun.ros.node --ros-args --params-file F.yaml`` on domain ``domain``."""
-
-    def __init__(self, folder: Path, params: dict[str, Any] | None, domain: int, *,
-                 params_file: Path | None = None, extra: tuple[str, ...] = ()) -> None:
-        folder.mkdir(parents=True, exist_ok=True)
-        self.params_file = params_file or folder / "hexstab.yaml"
-        if params is not None:  # else the file is missing, or given
-            self.params_file.write_text(_yaml(params), encoding="utf-8")
-        self.out, self.err = folder / "stdout.txt", folder / "stderr.txt"
-        env = {**os.environ, "ROS_DOMAIN_ID": str(domain),
-               "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-               "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-        with self.out.open("wb") as out, self.err.open("wb") as err:
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", "hexrun.ros.node", "--ros-args", "--params-file",
-                 str(self.params_file), *extra], env=env, stdout=out, stderr=err,
-                stdin=subprocess.DEVNULL, cwd=ROOT)
-
-    def stop(self, sig: int) -> int:
-        """Send ``sig`` and wait for the exit code."""
-        self.proc.send_signal(sig)
-        return self.proc.wait(timeout=WAIT_S)
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(timeout=WAIT_S)
-
-    def stderr(self) -> str:
-        return self.err.read_text(encoding="utf-8", errors="replace")
-
-
-class DdsPeer:
-    """A test node on its own rclpy context: publishes the sensor streams, records
-    ``/hexstab/status``, ``/hexstab/joint_trajectory`` and ``/hexstab/gait_command``."""
-
-    def __init__(self, domain: int) -> None:
-        from diagnostic_msgs.msg import DiagnosticStatus
-        from rclpy.node import Node
-        from sensor_msgs.msg import Imu, JointState
-        from std_msgs.msg import String
-        from trajectory_msgs.msg import JointTrajectory
-
-        from hexrun.ros.node import rclpy_types
-
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node("hexstab_test", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.types = rclpy_types()
-        self.statuses: list[dict[str, Any]] = []
-        self.trajectories: list[Any] = []
-        self.gait_commands: list[str] = []
-        self.joints = self.node.create_publisher(JointState, "/joint_states",
-                                                 qos_profile_sensor_data)
-        self.imu = self.node.create_publisher(Imu, "/imu/data", qos_profile_sensor_data)
-        self.status_sub = self.node.create_subscription(
-            DiagnosticStatus, "/hexstab/status", self._on_status, 1000)
-        self.node.create_subscription(JointTrajectory, "/hexstab/joint_trajectory",
-                                      self.trajectories.append, 10)
-        latched = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
-        self.node.create_subscription(String, "/hexstab/gait_command",
-                                      lambda m: self.gait_commands.append(m.data), latched)
-
-    def _on_status(self, msg: Any) -> None:
-        values = {kv.key: kv.value for kv in msg.values}
-        self.statuses.append({"level": ord(msg.level), "name": msg.name, "message": msg.message,
-                              "hardware_id": msg.hardware_id, **values})
-
-    def spin_until(self, done: Callable[[], bool], what: str, node: NodeProcess) -> None:
-        deadline = time.monotonic() + WAIT_S
-        while not done():
-            if node.proc.poll() is not None:
-                pytest.fail(f"the node exited ({node.proc.returncode}) while {what}:\n"
-                            f"{node.stderr()}")
-            if time.monotonic() > deadline:
-                pytest.fail(f"no answer within {WAIT_S} s while {what}")
-            self.executor.spin_once(timeout_sec=0.002)
-
-    def wait_for_node(self, node: NodeProcess) -> None:
-        """Until the node subscribes to both inputs and its status reaches this node."""
-        self.spin_until(lambda: self.joints.get_subscription_count() > 0
-                        and self.imu.get_subscription_count() > 0
-                        and self.status_sub.get_publisher_count() > 0,
-                        "waiting for the node to start", node)
-
-    def warm_up(self, node: NodeProcess, t_first: float) -> list[tuple[float, str, Any]]:
-        """Level IMU samples stamped in the second before ``t_first`` [s], one every 50 ms
-        of wall time until the node answers one, then one more answered: the ones the node
-        took (those answered), to be put before the stream in the reference and the bag.
-
-        Discovery is not symmetric: this node may see the node's subscription before the
-        node's reader knows this writer, and best-effort samples sent then are lost."""
-        base = round(t_first * 1e9) - 1_000_000_000
-        sent: list[tuple[float, str, Any]] = []
-        for k in range(390):  # up to 20 s of wall time, stamps 2.5 ms apart
-            t = t_of(base + k * 2_500_000)
-            sent.append((t, "imu", LEVEL))
-            self.imu.publish(imu_message(t, LEVEL, self.types))
-            until = time.monotonic() + 0.05
-            while time.monotonic() < until and not self.statuses:
-                self.executor.spin_once(timeout_sec=0.002)
-            if self.statuses:
-                break
-        t = t_of(base + len(sent) * 2_500_000)
-        self.send(node, [(t, "imu", LEVEL)], ())
-        sent.append((t, "imu", LEVEL))
-        answered = {s["input_t"] for s in self.statuses}
-        return [x for x in sent if f"{x[0]:.9f}" in answered]
-
-    def send(self, node: NodeProcess, samples: list[tuple[float, str, Any]],
-             names: tuple[str, ...], answered: bool = True) -> None:
-        """Publish ``samples`` at their stamps' pace from now; with ``answered``, each once
-        the status of the one before has come back."""
-        start = time.monotonic() - samples[0][0]
-        for k, (t, kind, value) in enumerate(samples):
-            while time.monotonic() < start + t:
-                self.executor.spin_once(timeout_sec=0.001)
-            if answered and k:
-                stamp = f"{samples[k - 1][0]:.9f}"
-                self.spin_until(lambda s=stamp: bool(self.statuses)
-                                and self.statuses[-1]["input_t"] == s,
-                                f"waiting for the status of sample {k - 1}", node)
-            if kind == "joints":  # a joint vector, or a message made by the test
-                self.joints.publish(joint_state(t, names, value, self.types)
-                                    if isinstance(value, np.ndarray) else value)
-            else:  # a quaternion, or a message
-                self.imu.publish(imu_message(t, value, self.types)
-                                 if isinstance(value, tuple) else value)
-        if answered:
-            last = f"{samples[-1][0]:.9f}"
-            self.spin_until(lambda: bool(self.statuses)
-                            and self.statuses[-1]["input_t"] == last,
-                            "waiting for the last status", node)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture(scope="module")
@@ -237,17 +69,18 @@ def slip(cache: StableCache) -> list[tuple[float, str, Any]]:
 
 
 @pytest.fixture
-def running(runtime_artefact: Path, tmp_path: Path) -> Iterator[Callable[..., Any]]:
+def running(runtime_artefact: Path, cache: StableCache,
+            tmp_path: Path) -> Iterator[Callable[..., Any]]:
     """Start a node (with ``params`` over artefact and config) and a test node on a domain
     of their own; both are stopped at the end."""
     nodes: list[NodeProcess] = []
-    peers: list[DdsPeer] = []
+    peers: list[StabiliserLink] = []
 
-    def start(**params: Any) -> tuple[NodeProcess, DdsPeer]:
+    def start(**params: Any) -> tuple[NodeProcess, StabiliserLink]:
         domain = domain_id()
         nodes.append(NodeProcess(tmp_path / f"node{len(nodes)}", {
             "artefact": str(runtime_artefact), "config": str(CONFIG), **params}, domain))
-        peers.append(DdsPeer(domain))
+        peers.append(StabiliserLink(domain, cache.joint_names))
         peers[-1].wait_for_node(nodes[-1])
         return nodes[-1], peers[-1]
 
@@ -282,7 +115,7 @@ def test_a_slip_streamed_over_dds_gets_replays_statuses_and_plan(
 
     node, tester = running()
     warm = tester.warm_up(node, slip[0][0])
-    tester.send(node, slip, cache.joint_names)
+    tester.send(node, slip)
     slip = warm + slip  # what the node took, in order
     statuses = tester.statuses
 
@@ -349,7 +182,7 @@ def test_bad_input_gives_throttled_warnings_and_faults_then_sigterm_exits_cleanl
     names = cache.joint_names
     good = [s for s in slip if s[0] < slip[0][0] + 0.5]
     tester.warm_up(node, good[0][0])
-    tester.send(node, good, names)
+    tester.send(node, good)
     before = len(tester.statuses)
     t_last = good[-1][0]
 
@@ -370,11 +203,10 @@ def test_bad_input_gives_throttled_warnings_and_faults_then_sigterm_exits_cleanl
             imu.orientation_covariance[0] = -1.0
             bad.append((t + 0.001, "imu", imu))
     t0 = time.monotonic()
-    tester.send(node, bad, names, answered=False)
+    tester.send(node, bad, answered=False)
     # then a joint sample older than the last one the node took: the stabiliser's own check
     old = t_last - 0.2
-    tester.send(node, [(old, "joints", joint_state(old, names, q, tester.types))], names,
-                answered=True)
+    tester.send(node, [(old, "joints", joint_state(old, names, q, tester.types))])
     elapsed = time.monotonic() - t0
     new = tester.statuses[before:]
     assert [s["message"] for s in new] == ["fault"], new
@@ -419,13 +251,14 @@ def test_a_bad_parameter_stops_the_node_with_one_line(case: str, runtime_artefac
 
 
 def test_the_documented_parameter_file_starts_the_node(runtime_artefact: Path,
+                                                       cache: StableCache,
                                                        tmp_path: Path) -> None:
     """docs/ros2/hexstab.yaml as it is, the artefact given on the command line after it."""
     domain = domain_id()
     node = NodeProcess(tmp_path / "node", None, domain,
                        params_file=ROOT / "docs" / "ros2" / "hexstab.yaml",
                        extra=("-p", f"artefact:={runtime_artefact}"))
-    peer = DdsPeer(domain)
+    peer = StabiliserLink(domain, cache.joint_names)
     try:
         peer.wait_for_node(node)
         peer.warm_up(node, 1.0)

@@ -267,11 +267,12 @@ def _make_node() -> Any:
             self.get_logger().warning(text)
 
         def _publish(self, decisions: list[Any], input_t: float) -> None:
-            for d in decisions:
+            for i, d in enumerate(decisions):
                 status = decision_status(d, self.types, name=self.get_name(),
                                          hardware_id=self.hardware_id, input_t=input_t)
-                status.values.append(self.types.KeyValue(key="mode",
-                                                         value=self.feed.stab.mode.value))
+                status.values += [
+                    self.types.KeyValue(key="part", value=f"{i + 1}/{len(decisions)}"),
+                    self.types.KeyValue(key="mode", value=self.feed.stab.mode.value)]
                 self.status.publish(status)
                 if d.kind is Kind.RECOVER and d.plan_id != self._plan_id:
                     self._plan_id = d.plan_id
