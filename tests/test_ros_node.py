@@ -16,10 +16,8 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import os
 import signal
 import time
-import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -27,6 +25,7 @@ from typing import Any
 import numpy as np
 import pytest
 from bag_helpers import bag_path, closed_loop, stream_records, t_of, write_bag
+from ros2_helpers import require_rclpy
 
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
@@ -39,15 +38,7 @@ from hexrun.stabiliser import Stabiliser
 from hexsim.ros2.link import WAIT_S, StabiliserLink
 from hexsim.ros2.process import NodeProcess, domain_id
 
-try:
-    import rclpy  # noqa: F401
-    with warnings.catch_warnings():  # lark, rosidl's parser, imports the deprecated sre_parse
-        warnings.simplefilter("ignore", DeprecationWarning)
-        import rosidl_generator_py  # noqa: F401
-except ImportError:
-    if os.environ.get("CI"):
-        raise
-    pytest.skip("rclpy is not installed (pip install -e '.[ros2]')", allow_module_level=True)
+require_rclpy()
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "phantomx_tripod.toml"

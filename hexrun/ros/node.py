@@ -236,7 +236,7 @@ def _make_node() -> Any:
             except HexstabError as exc:
                 self._warn(exc)
                 return
-            self._publish(self.feed.joints(reading.t, reading.q), reading.t)
+            self._publish(self.feed.joints(reading.t, reading.q), "joints", reading.t)
 
         def _on_imu(self, msg: Any) -> None:
             try:
@@ -244,7 +244,7 @@ def _make_node() -> Any:
             except HexstabError as exc:
                 self._warn(exc)
                 return
-            self._publish(self.feed.imu(reading.t, reading.quat), reading.t)
+            self._publish(self.feed.imu(reading.t, reading.quat), "imu", reading.t)
 
         def _on_path_done(self, msg: Any) -> None:
             try:
@@ -252,7 +252,7 @@ def _make_node() -> Any:
             except HexstabError as exc:
                 self._warn(exc)
                 return
-            self._publish([self.feed.path_done(t)], t)
+            self._publish([self.feed.path_done(t)], "path_done", t)
 
         def _warn(self, exc: Exception) -> None:
             """A warning for a refused message, at most every WARN_EVERY_S for each
@@ -266,11 +266,14 @@ def _make_node() -> Any:
             self._warned[text] = now
             self.get_logger().warning(text)
 
-        def _publish(self, decisions: list[Any], input_t: float) -> None:
+        def _publish(self, decisions: list[Any], source: str, input_t: float) -> None:
+            """Publish what ``decisions`` (caused by a message of ``source``, joints, imu
+            or path_done, stamped ``input_t``) say."""
             for i, d in enumerate(decisions):
                 status = decision_status(d, self.types, name=self.get_name(),
                                          hardware_id=self.hardware_id, input_t=input_t)
                 status.values += [
+                    self.types.KeyValue(key="input", value=source),
                     self.types.KeyValue(key="part", value=f"{i + 1}/{len(decisions)}"),
                     self.types.KeyValue(key="mode", value=self.feed.stab.mode.value)]
                 self.status.publish(status)

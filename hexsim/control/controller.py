@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
@@ -115,6 +116,9 @@ class Controller:
         pid: the baseline's gains (condition ``pid``).
         compute: the compute-time model.
         q_stand: the standing command before the walk.
+        make_stabiliser: makes the stabiliser from the cache and the runtime (default
+            hexrun's, in process; :class:`hexsim.ros2.remote.RemoteFactory`: the node over
+            ROS 2).
 
     Attributes:
         executor: the gait executor the decisions drive (set by the runner).
@@ -127,7 +131,9 @@ class Controller:
 
     def __init__(self, robot: Robot, cache: StableCache | None, runtime: RuntimeConfig,
                  condition: str, seed: int, *, pid: PidConfig, compute: ComputeModel,
-                 q_stand: np.ndarray) -> None:
+                 q_stand: np.ndarray,
+                 make_stabiliser: Callable[[StableCache, RuntimeConfig], Any] = Stabiliser
+                 ) -> None:
         self.robot = robot
         self.compute = compute
         self.stab: Stabiliser | None = None
@@ -138,8 +144,8 @@ class Controller:
                                   "a cache artefact for the stabiliser conditions")
             if compute.kind == "work":  # the cap is wall time: it would follow the load
                 runtime = replace(runtime, plan_budget=SIM_PLAN_BUDGET)
-            self.stab = Stabiliser(cache, replace(runtime, mode=STABILISER_MODES[condition],
-                                                  seed=seed))
+            self.stab = make_stabiliser(cache, replace(
+                runtime, mode=STABILISER_MODES[condition], seed=seed))
         if condition in PID_CONDITIONS:
             self.pid = LevellingPid(robot.model, pid)
         self.executor: GaitExecutor | None = None

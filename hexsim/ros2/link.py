@@ -48,7 +48,7 @@ class StabiliserLink:
         trajectories: every ``~/joint_trajectory`` received, in order.
         gait_commands: every ``~/gait_command`` line received.
         latencies: wall time from publishing a sample to its last status [s], per
-            :meth:`call`.
+            :meth:`call`; keys: the ``input_t`` of each.
     """
 
     def __init__(self, domain: int, joint_names: Sequence[str], *,
@@ -77,6 +77,7 @@ class StabiliserLink:
         self.trajectories: list[Any] = []
         self.gait_commands: list[str] = []
         self.latencies: list[float] = []
+        self.keys: list[str] = []
         self.joints = self.node.create_publisher(JointState, "/joint_states",
                                                  qos_profile_sensor_data)
         self.imu = self.node.create_publisher(Imu, "/imu/data", qos_profile_sensor_data)
@@ -133,12 +134,12 @@ class StabiliserLink:
                 raise SimulationError("this link has no path-done topic")
             self.path_done.publish(self._header(stamp=self.types.time(t)))
 
-    def _answered(self, key: str) -> bool:
-        if not self.statuses:
+    def _answered(self, kind: str, key: str, before: int) -> bool:
+        if len(self.statuses) <= before:
             return False
         last = self.statuses[-1]
-        part = last.get("part", "1/1").split("/")
-        return last["input_t"] == key and part[0] == part[1]
+        part = last["part"].split("/")
+        return (last["input"], last["input_t"]) == (kind, key) and part[0] == part[1]
 
     def call(self, node: NodeProcess, kind: str, t: float, value: Any) -> list[dict[str, Any]]:
         """Publish one sample and wait for all its statuses (and the trajectory of a new
@@ -147,9 +148,10 @@ class StabiliserLink:
         key = stamp_key(t)
         t0 = time.perf_counter()
         self.publish(kind, t, value)
-        self.spin_until(lambda: self._answered(key), f"waiting for the status of {kind} "
-                        f"at {key} s", node)
+        self.spin_until(lambda: self._answered(kind, key, before),
+                        f"waiting for the status of {kind} at {key} s", node)
         self.latencies.append(time.perf_counter() - t0)
+        self.keys.append(key)
         plans = len({s["plan_id"] for s in self.statuses if s["message"] == "recover"})
         self.spin_until(lambda: len(self.trajectories) >= plans,
                         "waiting for a trajectory", node)

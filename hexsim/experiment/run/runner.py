@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -42,7 +43,7 @@ import numpy as np
 
 from hexgait.tripod import TripodGait
 from hexrun.artefact.cache import StableCache
-from hexrun.config import HexstabConfig
+from hexrun.config import HexstabConfig, RuntimeConfig
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
@@ -223,7 +224,9 @@ def _sensors(setup: Setup, trial: Trial) -> SensorConfig:
 
 
 def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
-                record_streams: bool = False) -> Episode:
+                record_streams: bool = False,
+                make_stabiliser: Callable[[StableCache, RuntimeConfig], Any] | None = None
+                ) -> Episode:
     """Run one closed-loop episode (see the module docstring).
 
     Args:
@@ -232,6 +235,8 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
         duration_s: walking time of a plain-floor run [s] (default ``plain_walk_s``).
         record_streams: keep what the controller received, in order, in ``Episode.streams``
             (the sensor samples and ``("path_done", t)``; hexsim.io writes it as a bag).
+        make_stabiliser: makes the stabiliser (default: hexrun's, in process; see
+            :class:`~hexsim.control.controller.Controller`).
 
     Raises:
         SimulationError: the model cannot be built or the simulation diverged.
@@ -247,7 +252,8 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     streams = SensorStreams(sim, _sensors(setup, trial), record_truth=True)
     loop = Controller(setup.robot, setup.cache, setup.config.runtime, trial.condition,
                       trial.seed, pid=setup.pid, compute=tm.compute,
-                      q_stand=q_stand)
+                      q_stand=q_stand, **({} if make_stabiliser is None else
+                                          {"make_stabiliser": make_stabiliser}))
     leg = None if trial.leg is None else setup.robot.model.leg_names.index(trial.leg)
     t_walk = tm.stand_s
     t_expected = t_walk + event.t_expected
