@@ -173,8 +173,9 @@ def _read_parameters(node: Any) -> tuple[Any, Any]:
     def declare(name: str, default: Any, meaning: str) -> Any:
         descriptor = ParameterDescriptor(description=meaning, read_only=True,
                                          dynamic_typing=True)
-        value = node.declare_parameter(name, ros_value(default), descriptor).value
-        if overrides is None and (type(value) is not type(default) or value != default):
+        shown = ros_value(default)
+        value = node.declare_parameter(name, shown, descriptor).value
+        if overrides is None and (type(value) is not type(shown) or value != shown):
             given[name] = value  # an rclpy without the overrides: a changed value was given
         return value
 
