@@ -207,7 +207,9 @@ def test_bad_input_gives_throttled_warnings_and_faults_then_sigterm_exits_cleanl
     assert node.stop(signal.SIGTERM) == 0
     _no_traceback(node)
     err = node.stderr()
-    allowed = 1 + math.floor(elapsed)  # one a second for each problem, the first at once
+    # one a second for each problem, the first at once (the node's span of them is the
+    # test's give or take the last IMU messages' processing: ceil, not floor)
+    allowed = 1 + math.ceil(elapsed)
     for what in ("lacks joints", "NaN or inf", "no orientation"):
         n = sum(what in line and "WARN" in line for line in err.splitlines())
         assert 1 <= n <= allowed, (what, n, err)
