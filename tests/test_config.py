@@ -360,15 +360,22 @@ def test_a_missing_config_file_is_not_a_config_key(tmp_path: Path) -> None:
         load_config(tmp_path)
 
 
-def test_runtime_parameters_are_checked_like_the_table() -> None:
-    from hexrun.ros.node import RUNTIME_KEYS, runtime_from_parameters, runtime_parameters
+def test_runtime_parameters_are_checked_like_the_table(tmp_path: Path) -> None:
+    """The ROS 2 node's ``runtime.KEY`` parameters: every [runtime] key, read by the table's
+    reader, put over the config's [runtime] values (hexrun.ros.parameters)."""
+    from hexrun.config import RUNTIME_KEYS
+    from hexrun.ros.parameters import runtime_from_parameters, runtime_shown
 
     assert set(RUNTIME_KEYS) == {f.name for f in fields(RuntimeConfig)}
-    assert {key for key, _ in RUNTIME_KEYS.values()} == set(SCHEMA["runtime"])
-    assert runtime_from_parameters(runtime_parameters()) == RuntimeConfig()
+    assert {n.removeprefix("runtime.") for n in runtime_shown()} == set(SCHEMA["runtime"])
+    assert runtime_from_parameters(None, {}) == RuntimeConfig()
+    given = {"runtime.mode": "tips", "runtime.path_tip_step_mm": 2.0, "runtime.k": 7}
     custom = RuntimeConfig(mode="tips", path_tip_step=0.002, k=7)
-    assert runtime_from_parameters(runtime_parameters(custom)) == custom
+    assert runtime_from_parameters(None, given) == custom
+    toml = tmp_path / "robot.toml"
+    toml.write_text("[runtime]\nk = 9\nseed = 3\n", encoding="utf-8")
+    assert runtime_from_parameters(str(toml), {"runtime.k": 7}) == RuntimeConfig(k=7, seed=3)
     with pytest.raises(ConfigProblemsError) as info:
-        runtime_from_parameters({"radius_rad": -1.0, "plan_budget": 0.1})
+        runtime_from_parameters(None, {"runtime.radius_rad": -1.0, "runtime.plan_budget": 0.1})
     assert [p.key for p in info.value.problems] == ["runtime.plan_budget",
                                                     "runtime.radius_rad"]
