@@ -24,10 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from hexgait.ik import solve_tips
 from hexgait.profiles import bump, min_jerk
 from hexrun.config import GaitConfig
 from hexrun.cycle.cycle import MIN_SAMPLES, Cycle
-from hexrun.errors import ConfigError, CycleError, KinematicsError
+from hexrun.errors import ConfigError, CycleError
 from hexrun.model.robot import Robot
 
 
@@ -172,19 +173,8 @@ class TripodGait:
         if guess.shape not in ((model.nq,), (tips.shape[0], model.nq)):
             raise CycleError(f"q_guess must have shape ({model.nq},) or ({tips.shape[0]}, "
                              f"{model.nq}), got {guess.shape}")
-        try:
-            q = model.solve_ik(tips, guess)
-        except KinematicsError as batch_exc:
-            # slow path, only to say which phase fails
-            ph = np.reshape(np.asarray(phase, dtype=float), -1)
-            guesses = np.broadcast_to(guess.reshape(-1, model.nq), (len(ph), model.nq))
-            for k in range(len(ph)):
-                try:
-                    model.solve_ik(tips[k], guesses[k])
-                except KinematicsError as exc:
-                    raise CycleError(f"gait target at phase {ph[k]:.6f} is not admissible: "
-                                     f"{exc}") from exc
-            raise CycleError(f"gait targets are not admissible: {batch_exc}") from batch_exc
+        ph = np.reshape(np.asarray(phase, dtype=float), -1)
+        q = solve_tips(model, tips, guess, lambda k: f"phase {ph[k]:.6f}")
         return q[0] if single else q
 
     def cycle(self, samples: int | None = None) -> Cycle:

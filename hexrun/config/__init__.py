@@ -5,6 +5,7 @@ TOML table they read (:mod:`hexrun.config.table`) and the docs' tables
 (:mod:`hexrun.config.docs`)."""
 
 from hexrun.config.hexstab import DEFAULT_MIN_MARGIN_MM as DEFAULT_MIN_MARGIN_MM
+from hexrun.config.hexstab import GAIT_NAMES as GAIT_NAMES
 from hexrun.config.hexstab import REQUIRED_TABLES as REQUIRED_TABLES
 from hexrun.config.hexstab import SCHEMA as SCHEMA
 from hexrun.config.hexstab import TABLE_PARAMS as TABLE_PARAMS
@@ -15,6 +16,7 @@ from hexrun.config.hexstab import GaitConfig as GaitConfig
 from hexrun.config.hexstab import HexstabConfig as HexstabConfig
 from hexrun.config.hexstab import RobotConfig as RobotConfig
 from hexrun.config.hexstab import StanceConfig as StanceConfig
+from hexrun.config.hexstab import WalkConfig as WalkConfig
 from hexrun.config.hexstab import config_from_dict as config_from_dict
 from hexrun.config.hexstab import load_config as load_config
 from hexrun.config.param import REQUIRED as REQUIRED

@@ -23,6 +23,8 @@ from hexrun.config.param import (
     NUMBERS,
     STRING,
     Param,
+    Unit,
+    divided,
     keys_of,
     param,
     params_of,
@@ -149,6 +151,51 @@ class GaitConfig:
                          port="400 is plenty", **_COUNT)
 
 
+GAIT_NAMES = ("tripod", "ripple", "wave")
+"""The gaits of the gait engine (hexgait.gaits: duty factors and leg order as OpenSHC's)."""
+_MM_S, _MM_S2 = divided("mm/s", "m/s", 1000), divided("mm/s^2", "m/s^2", 1000)
+_DEG_S = Unit("deg/s", "rad/s", math.radians, math.degrees(1.0))
+_DEG_S2 = Unit("deg/s^2", "rad/s^2", math.radians, math.degrees(1.0))
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """The walking the robot does beyond the recorded cycle: the body-velocity command
+    envelope and the gaits (``[walk]``; hexgait's engine), in SI ([m/s], [rad/s], [s]).
+    None: derived from ``[gait]`` (docs/gaits.md)."""
+
+    gaits: tuple[str, ...] = param(
+        "gaits", "the gaits the robot walks (switchable while walking)", kind=NAMES,
+        unit_text="names", default=GAIT_NAMES,
+        rule=(lambda v: all(g in GAIT_NAMES for g in v), f"names from {', '.join(GAIT_NAMES)}"),
+        port="those your gait generator offers")
+    forward_speed: float | None = param(
+        "forward_speed_mm_s", "the largest forward body speed", _MM_S, lo=0, lo_open=True,
+        default=None, default_text="1.5 x the cycle's (2 step / period)",
+        port="your robot's top speed")
+    backward_speed: float | None = param(
+        "backward_speed_mm_s", "the largest backward body speed", _MM_S, lo=0, lo_open=True,
+        default=None, default_text="1.5 x the cycle's")
+    sideways_speed: float | None = param(
+        "sideways_speed_mm_s", "the largest sideways body speed (either way)", _MM_S, lo=0,
+        lo_open=True, default=None, default_text="the cycle's speed")
+    yaw_rate: float = param(
+        "yaw_rate_deg_s", "the largest yaw rate (either way), on the spot too", _DEG_S, lo=0,
+        lo_open=True, default=math.radians(30.0))
+    linear_accel: float | None = param(
+        "linear_accel_mm_s2", "rate limit of the commanded linear velocity (its norm)",
+        _MM_S2, lo=0, lo_open=True, default=None,
+        default_text="the cycle's speed per period")
+    yaw_accel: float | None = param(
+        "yaw_accel_deg_s2", "rate limit of the commanded yaw rate", _DEG_S2, lo=0,
+        lo_open=True, default=None, default_text="`yaw_rate_deg_s` per period")
+    stance_s: float | None = param(
+        "stance_s", "every gait's stance time (a gait's period is this over its duty factor)",
+        si_unit("s"), lo=0, lo_open=True, default=None,
+        default_text="the cycle's (period / 2)",
+        port="longer stances make longer strides at the same speed")
+
+
 @dataclass(frozen=True)
 class BuildConfig:
     """Offline cache build (``[build]``, hexcache build)."""
@@ -185,6 +232,7 @@ class HexstabConfig:
     gait: GaitConfig
     build: BuildConfig
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
+    walk: WalkConfig = field(default_factory=WalkConfig)
     source: str = ""
     world: dict[str, Any] = field(default_factory=dict)
 
@@ -197,7 +245,7 @@ class HexstabConfig:
 TABLE_PARAMS: dict[str, tuple[Param, ...]] = {
     "robot": params_of(RobotConfig), "stance": params_of(StanceConfig),
     "constraints": params_of(ConstraintConfig), "gait": params_of(GaitConfig),
-    "build": params_of(BuildConfig), "runtime": RUNTIME_PARAMS}
+    "build": params_of(BuildConfig), "runtime": RUNTIME_PARAMS, "walk": params_of(WalkConfig)}
 """Every robot-side table and its declared keys (docs/config.md's tables)."""
 SCHEMA: dict[str, tuple[str, ...]] = {
     name: keys_of(params) for name, params in TABLE_PARAMS.items()}
@@ -289,6 +337,15 @@ def _build(t: Table) -> BuildConfig | None:
     return None if t.failed else BuildConfig(**values)
 
 
+def _walk(t: Table) -> WalkConfig | None:
+    values = read_params(t, TABLE_PARAMS["walk"])
+    rule = params_of(WalkConfig)[0].rule
+    gaits = values.get("gaits")
+    if gaits is not None and rule is not None and not rule[0](gaits):
+        t.fail(ConfigError(t.key("gaits"), list(gaits), rule[1]))
+    return None if t.failed else WalkConfig(**values)
+
+
 def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> HexstabConfig:
     """Validate parsed TOML data; relative paths are resolved against ``base_dir``.
 
@@ -309,13 +366,15 @@ def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> 
     build = _build(t["build"]) if t["build"] else None
     runtime_table = top.table("runtime", default={})
     runtime = read_runtime(runtime_table) if runtime_table else None
+    walk_table = top.table("walk", default={})
+    walk = _walk(walk_table) if walk_table else None
     problems.raise_if_any()
     if (robot is None or stance is None or constraints is None or gait is None or build is None
-            or runtime is None):  # unreachable: their problems were raised above
+            or runtime is None or walk is None):  # unreachable: their problems were raised above
         raise ConfigError("", None, "every table valid")
     world = {name: data[name] for name in WORLD_TABLES if name in data}
     return HexstabConfig(robot=robot, stance=stance, constraints=constraints, gait=gait,
-                         build=build, runtime=runtime, source=source, world=world)
+                         build=build, runtime=runtime, walk=walk, source=source, world=world)
 
 
 def load_config(path: str | Path) -> HexstabConfig:
