@@ -5,15 +5,18 @@ The robot walks with no physics and no slip (hexsim.synthetic.walk_streams: join
 a level IMU at 100 Hz) in each configured gait: straight ahead at the cycle's speed, each of
 the envelope's 18 corners (held), random smooth commands within it; and a course mixing
 turns, spot turns, sideways, backwards, speed changes, stops and gait switches. Every
-``recover`` and every fault is a false decision. The stabiliser's paths are executed as a
-robot would: the gait pauses, the path's states are the joints (the IMU the tilt they
-predict), and the gait continues where it paused on ``resume``. Then slips (a stance foot
-sliding 60 mm outward at 0.25 m/s, on a front and a middle leg, walking straight, turning
-and sideways, in each gait): detected or not, and the foot's travel at detection.
+``recover`` and every fault is a false decision. The stabiliser plans without a wall-time
+cap (``plan_budget_s = 60``; its iteration limit bounds each attempt), so that the counts do
+not depend on the host's load. Its paths are executed as a robot would: the gait pauses, the
+path's states are the joints (the IMU the tilt they predict), and the gait continues where
+it paused on ``resume``. Then slips (a stance foot sliding 60 mm outward at 0.25 m/s, on a
+front and a middle leg, walking straight, turning and sideways, in each gait): detected or
+not, and the foot's travel at detection.
 
 Run: ``python bench/false_alarms.py [CONFIG ARTEFACT] [--minutes M] [--jobs 2] [--out
-FOLDER]`` (about 3 min on 2 cores with the default lengths; ``--minutes 10`` walks the
-random commands 10 min per gait, the issue's length); writes ``false_alarms.json``.
+FOLDER]`` (about 6 min on 2 cores with the default lengths, most of it the stabiliser's
+recoveries; ``--minutes 10`` walks the random commands 10 min per gait, the issue's length);
+writes ``false_alarms.json``.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Iterable
+from dataclasses import replace
 from typing import Annotated, Any
 
 import numpy as np
@@ -41,6 +45,7 @@ from hexgait.command import Envelope, Twist
 from hexgait.gaits import ring_order
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig, load_config
+from hexrun.errors import HexstabError
 from hexrun.geometry import quaternion_from_roll_pitch
 from hexrun.model.robot import build_robot
 from hexrun.stabiliser import Decision, Kind, Stabiliser
@@ -60,6 +65,7 @@ STRAIGHT_S, CORNER_S, RANDOM_S = 12.0, 6.0, 24.0
 SLIP_AT_S, SLIP_RUN_S = 4.0, 7.0
 GIVE_UP_S = 15.0  # a recovery not resumed by then: the operator steps in
 REACT_S = 1e-3  # the gait continues this long after ``resume``
+NO_WALL_CAP_S = 60.0
 _WORK: dict[str, Any] = {}
 
 
@@ -72,7 +78,9 @@ class Feed:
     """A stream fed to a fresh stabiliser, its paths executed with the gait paused."""
 
     def __init__(self, config: HexstabConfig, cache: Any) -> None:
-        self.stab = Stabiliser(cache, config.runtime)
+        # planning bounded by its iterations, not the wall time: a loaded host decides as an
+        # idle one, and the counts are reproducible
+        self.stab = Stabiliser(cache, replace(config.runtime, plan_budget=NO_WALL_CAP_S))
         self.cmap = cache.cmap
         self.kinds: Counter[str] = Counter()
         self.faults: Counter[str] = Counter()
@@ -201,10 +209,14 @@ def _slip(job: tuple[str, str, int]) -> dict[str, Any]:
 
 
 def _totals(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    first = [r["first_false_s"] for r in rows if r["first_false_s"] is not None]
     return {"runs": len(rows), "seconds": sum(r["seconds"] for r in rows),
             "episodes": sum(r["episodes"] for r in rows),
             "recover": sum(r["recover"] for r in rows), "faults": sum(r["faults"] for r in rows),
-            "runs_with_a_false_decision": sum(r["episodes"] + r["faults"] > 0 for r in rows)}
+            "runs_with_a_false_decision": sum(r["episodes"] + r["faults"] > 0 for r in rows),
+            "first_false_median_s": float(np.median(first)) if first else None,
+            "paused_s": sum(r["paused_s"] for r in rows),
+            "clean": [r["command"] for r in rows if r["episodes"] + r["faults"] == 0]}
 
 
 app = bench_app(__doc__)
@@ -213,11 +225,15 @@ app = bench_app(__doc__)
 @app.command()
 def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
          minutes: Annotated[float | None, typer.Option(
-             help="Random commands this long per gait [min] (default 0.5).")] = None,
+             help="Random commands this long per gait [min] (default 0.4).")] = None,
          jobs: Annotated[int, typer.Option(help="Worker processes.")] = 2,
          out: OutOption = OUT) -> None:
-    config = load_config(config_path)
-    _start(str(config_path), str(artefact))
+    try:
+        config = load_config(config_path)
+        _start(str(config_path), str(artefact))
+    except HexstabError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
     env = Envelope.of(config.walk, config.gait)
     random_s = RANDOM_S if minutes is None else 60.0 * minutes
     gaits = config.walk.gaits
@@ -256,9 +272,12 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
     path = write_json(out, "false_alarms.json", payload)
     for g, classes in by.items():
         for cls, t in classes.items():
+            first = t["first_false_median_s"]
             print(f"{g:7s} {cls:9s} {t['runs']:3d} runs {t['seconds']:6.0f} s: "
                   f"{t['episodes']:4d} episodes, {t['recover']:5d} recover, "
-                  f"{t['faults']:3d} faults ({t['runs_with_a_false_decision']} runs with one)")
+                  f"{t['faults']:3d} faults ({t['runs_with_a_false_decision']} runs with one"
+                  + (f", the first after {first:.2f} s (median)" if first is not None else "")
+                  + ")")
     s = payload["slip_summary"]
     print(f"slips: {s['detected']} of {s['slips']} detected, slid "
           f"{s['slid_at_detection_median_mm']} mm (median) at detection")

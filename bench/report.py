@@ -231,6 +231,26 @@ def _mutation(d: dict[str, Any]) -> Figure:
                   f"{100 * (worst[1]['score'] or 0):.0f} %)", score >= s["target_score"])
 
 
+def _false_alarms(d: dict[str, Any]) -> Figure:
+    t, straight = d["total"], d["by_gait_and_class"]
+    clean = [g for g, c in straight.items() if "straight" in c
+             and c["straight"]["episodes"] + c["straight"]["faults"] == 0]
+    return Figure(f"{_n(t['episodes'])} detections, {_n(t['recover'])} `recover` decisions, "
+                  f"{t['faults']} faults in {_n(t['seconds'])} s of walking "
+                  f"({t['runs_with_a_false_decision']} of {t['runs']} runs; straight: "
+                  f"0 in {', '.join(clean) or 'none'})",
+                  t["episodes"] + t["faults"] == 0)
+
+
+def _slips_off_cycle(d: dict[str, Any]) -> Figure:
+    s = d["slip_summary"]
+    med, worst = s["slid_at_detection_median_mm"], s["slid_at_detection_max_mm"]
+    travel = f", foot travel {med:.0f} mm median ({worst:.0f} max)" if med is not None else ""
+    return Figure(f"{s['detected']} of {s['slips']} detected{travel}; "
+                  f"{s['false_before_onset']} false before the onset",
+                  s["detected"] == s["slips"] and med is not None and med <= 20.0)
+
+
 ROWS = (
     Row("M_stable membership, orientation predicted, batched", "constraints.py",
         "constraints.json", "≥ 100,000 configs/s", _constraints_batched),
@@ -276,6 +296,12 @@ ROWS = (
         "no violation of the spec", _ticks),
     Row("a long walk with a slip every ~20 s", "reliability.py --long-run",
         "reliability.json", "every slip recovered, memory flat, no leak", _long_run),
+    Row("false decisions walking off the recorded cycle (kinematic streams: every gait "
+        "straight, at the envelope's 18 corners, random commands; a course with switches)",
+        "false_alarms.py", "false_alarms.json", "0 (issue 20)", _false_alarms),
+    Row("slips off the cycle (a stance foot sliding 60 mm at 0.25 m/s; straight, turning, "
+        "sideways; every gait)", "false_alarms.py", "false_alarms.json",
+        "all detected, median ≤ 20 mm (issue 20)", _slips_off_cycle),
     Row("plausible one-line mutants of the runtime's detection, list, recovery, "
         "compatibility and ground modules caught by the tests", "mutation.py",
         "mutation.json", "≥ 85 % of the non-equivalent", _mutation),
