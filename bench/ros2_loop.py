@@ -44,8 +44,7 @@ from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.control.controller import SIM_PLAN_BUDGET
-from hexsim.experiment import Trial, run_episode, setup_for
-from hexsim.experiment.scenario.trial import trial_offset, trial_seed
+from hexsim.experiment import Protocol, run_episode, setup_for
 from hexsim.io.bag import bag_name, write_run_bag
 from hexsim.ros2.remote import RemoteFactory, WarmedFactory, close_all
 
@@ -79,9 +78,10 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
     period = 1.0 / setup.sensors.joint_rate
     work = out_folder / "ros2_loop"
     rows, all_lat, plain_lat = [], [], []
-    for k in range(trials):
-        trial = Trial(leg, "both", trial=k, seed=trial_seed(k),
-                      offset=trial_offset(k, setup.scale.stride))
+    protocol = Protocol(legs=(leg,), trials=trials, conditions=("both",), plain_walk=False)
+    slips = protocol.runs(setup.scale.stride, setup.robot.model.leg_names,  # type: ignore
+                          setup.placement_problem)  # the reported protocol's slips of this leg
+    for k, trial in enumerate(slips):
         w0 = time.perf_counter()
         factory = RemoteFactory(artefact, config_path, work / f"trial{k}")
         try:
