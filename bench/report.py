@@ -242,6 +242,15 @@ def _false_alarms(d: dict[str, Any]) -> Figure:
                   t["episodes"] + t["faults"] == 0)
 
 
+def _ros2_loop(d: dict[str, Any]) -> Figure:
+    lat = d["latency"]
+    return Figure(f"{len(d['trials'])} plate trials over DDS equal to in process: "
+                  f"{'yes' if d['all_same'] else 'no'}; replays equal: "
+                  f"{'yes' if d['all_replays_equal'] else 'no'}; message to status median "
+                  f"{lat['median_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms "
+                  f"({_n(lat['messages'])} messages)", d["all_same"] and d["all_replays_equal"])
+
+
 def _slips_off_cycle(d: dict[str, Any]) -> Figure:
     s = d["slip_summary"]
     med, worst = s["slid_at_detection_median_mm"], s["slid_at_detection_max_mm"]
@@ -302,6 +311,10 @@ ROWS = (
     Row("slips off the cycle (a stance foot sliding 60 mm at 0.25 m/s; straight, turning, "
         "sideways; every gait)", "false_alarms.py", "false_alarms.json",
         "all detected, median ≤ 20 mm (issue 20)", _slips_off_cycle),
+    Row("the closed loop over ROS 2: the node in its own process over Fast DDS against the "
+        "in-process stabiliser, same slips; the latency from a joint or IMU message to its "
+        "status", "ros2_loop.py", "ros2_loop.json", "same detections and paths (issue 23)",
+        _ros2_loop),
     Row("plausible one-line mutants of the runtime's detection, list, recovery, "
         "compatibility and ground modules caught by the tests", "mutation.py",
         "mutation.json", "≥ 85 % of the non-equivalent", _mutation),
