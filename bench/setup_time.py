@@ -44,7 +44,7 @@ def test_summary(output: str) -> dict[str, Any]:
     """pytest's final counts and its ``SKIPPED`` reasons (with ``-ra``, as configured)."""
     last = [ln for ln in output.splitlines() if " in " in ln and _COUNTS.search(ln)]
     counts = {k: int(n) for n, k in _COUNTS.findall(last[-1])} if last else {}
-    skips = [ln.split("] ", 1)[-1] for ln in output.splitlines() if ln.startswith("SKIPPED")]
+    skips = [ln for ln in output.splitlines() if ln.startswith("SKIPPED")]
     return {"counts": counts, "skip_reasons": skips}
 
 

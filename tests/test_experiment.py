@@ -52,7 +52,11 @@ from hexsim.experiment.analysis.metrics import (
 from hexsim.experiment.analysis.paper import PAPER_SIGMA, PAPER_TREC
 from hexsim.experiment.report.tables import sigma_table, trec_table
 from hexsim.experiment.scenario.legs import POSITIONS, leg_positions, positions_of, quick_legs
-from hexsim.experiment.scenario.placement import PLATE_LENGTH_STRIDES, PLATE_OUTWARD_REACHES
+from hexsim.experiment.scenario.placement import (
+    PLATE_LENGTH_STRIDES,
+    PLATE_OUTWARD_REACHES,
+    place_event,
+)
 from hexsim.world.sensors import ImuSample
 
 TICK = 1.0 / 35.0
@@ -338,7 +342,14 @@ def test_plate_lies_outward_of_the_foothold_on_either_side(setup: Setup) -> None
     for leg in ("lf", "rm", "lr"):
         i = names.index(leg)
         foothold = setup.footholds[i, sc.touchdown]
-        (plate,) = setup.event_for(Trial(leg, "none", offset=(0.01, -0.01))).terrain.plates
+        trial = Trial(leg, "none", offset=(0.01, -0.01))
+        (plate,) = place_event(sc, trial, setup.gait, setup.footholds, scale).terrain.plates
+        (fitted,) = setup.event_for(trial).terrain.plates  # cut back from earlier feet
+        lo = np.subtract(plate.centre, np.divide(plate.size, 2)) - 1e-12
+        hi = np.add(plate.centre, np.divide(plate.size, 2)) + 1e-12
+        assert np.all(np.subtract(fitted.centre, np.divide(fitted.size, 2)) >= lo)
+        assert np.all(np.add(fitted.centre, np.divide(fitted.size, 2)) <= hi)
+        assert fitted.contains(foothold)
         side = 1.0 if leg.startswith("l") else -1.0  # B's y is left
         assert plate.centre[0] == pytest.approx(foothold[0] + 0.01)
         assert plate.centre[1] == pytest.approx(foothold[1] - 0.01 + side * outward)

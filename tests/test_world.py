@@ -41,7 +41,7 @@ def test_the_default_world_comes_from_the_toml(default_world: Any) -> None:
     assert w.sensors.joint_resolution == pytest.approx(math.radians(0.29))
     assert w.sim.compliance == pytest.approx(math.radians(18.56))
     assert w.sim.backlash == pytest.approx(math.radians(1.0))
-    assert w.baseline.ki == 8.0
+    assert (w.baseline.kp, w.baseline.ki, w.baseline.kd) == (0.25, 16.0, 0.02)  # tuned
     assert list(w.scenarios) == list(KINDS)  # the library, every kind
     assert w.scenario("plate").friction == 0.05
     with pytest.raises(ConfigError, match="one of plate, ice"):
