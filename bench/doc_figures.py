@@ -140,6 +140,7 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
     "setup.skipped": lambda s: str(_tests(s)["counts"].get("skipped", 0)),
     "setup.deselected": lambda s: str(_tests(s)["counts"].get("deselected", 0)),
     "setup.cluster_skips": lambda s: str(_cluster_skips(s)),
+    "setup.other_skips": lambda s: str(_tests(s)["counts"].get("skipped", 0) - _cluster_skips(s)),
     # the build (bench/build.py -> bench/results/build.json)
     "build.numpy_slowdown": lambda s: _ratio(_build_row(s, "numpy", 1)["total_s"]
                                              / _build_row(s, "numba", 1)["total_s"], 0),

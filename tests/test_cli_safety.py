@@ -245,12 +245,12 @@ def test_every_writer_gives_the_umasks_permissions(umask_027: None, runtime_arte
     assert run("inspect", runtime_artefact, "--plot", tmp_path / "cloud.png").exit_code == 0
     written = [*out.iterdir(), tmp_path / "cache.h5", tmp_path / "c.csv", tmp_path / "cloud.png"]
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["events.jsonl", "summary.json", "replay.png", MANIFEST])
+        ["events.jsonl", "summary.json", "plans.json", "replay.png", MANIFEST])
     assert {p.name: oct(p.stat().st_mode & 0o777) for p in written} == {
         p.name: oct(0o640) for p in written}
     manifest = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
     assert manifest["command"] == "replay"
-    assert manifest["files"] == ["events.jsonl", "replay.png", "summary.json"]
+    assert manifest["files"] == ["events.jsonl", "plans.json", "replay.png", "summary.json"]
     # the same command may write into its own folder again
     again = run("replay", CONFIG, "--artefact", runtime_artefact, "--bag", bag, "--out", out)
     assert again.exit_code == 0, again.output
