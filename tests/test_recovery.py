@@ -13,16 +13,17 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 import hexrun.recovery
 import hexrun.recovery.ompl_planner as op
-import hexrun.recovery.query as rq
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.errors import HexstabError
+from hexrun.kernels import numba_available
 from hexrun.recovery import (
     RecoveryError,
     RecoveryPlanner,
@@ -272,25 +273,26 @@ def test_the_work_is_fixed_not_timed(cache: StableCache, slips: list[Slip]) -> N
 _REPLAY = """
 import json, sys, time
 import numpy as np
-import hexrun.recovery.query as rq
 from hexrun.artefact.reader import load
 from hexrun.recovery import RecoveryPlanner, build_recovery_problem
 cache = load(sys.argv[1])
 slow = float(sys.argv[2])
+pl = RecoveryPlanner(cache.cmap, seed=5, straight_line_first=False, kernels=sys.argv[4])
 if slow:  # a loaded machine: every validity call takes longer
-    plain = rq.validity
-    def slowed(*args):
-        time.sleep(slow)
-        return plain(*args)
-    rq.validity = slowed
+    def slowed(plain):
+        def call(*args):
+            time.sleep(slow)
+            return plain(*args)
+        return call
+    for name in ("states", "all_states", "edge"):
+        setattr(pl.checks, name, slowed(getattr(pl.checks, name)))
 problems = json.loads(sys.argv[3])
-pl = RecoveryPlanner(cache.cmap, seed=5, straight_line_first=False)
 out = []
 for q, roll, pitch, goal in problems:
     p = build_recovery_problem(cache.cmap, np.array(q), roll, pitch, np.array(goal),
                                check_step=cache.build["check_step_rad"])
     r = pl.plan(p, 60.0)
-    out.append([r.status, r.capped, r.iterations, r.message,
+    out.append([r.status, r.capped, r.iterations, r.states_checked, r.message,
                 None if r.path is None else r.path.tolist()])
 print(json.dumps(out))
 """
@@ -299,7 +301,8 @@ print(json.dumps(out))
 def test_the_same_queries_give_the_same_paths_on_a_loaded_machine(
         cache: StableCache, slips: list[Slip]) -> None:
     """The same queries in a fresh process, once as fast as it goes and once with every
-    validity call slowed down (a loaded machine, well within the cap): the same paths."""
+    validity call slowed down (a loaded machine, well within the cap), on the numpy path
+    and, with numba, the compiled one: the same paths and counts."""
     problems = []
     for s in slips[:4]:
         i = int(np.argmin(np.linalg.norm(cache.cycle_q - s.q_pre, axis=1)))
@@ -307,18 +310,20 @@ def test_the_same_queries_give_the_same_paths_on_a_loaded_machine(
                      cache.cycle_q[(i + len(cache.cycle_q) // 2) % len(cache.cycle_q)]):
             problems.append([s.q.tolist(), s.roll, s.pitch, goal.tolist()])
 
-    def replay(slow: float) -> list:
+    def replay(slow: float, kernels: str = "numpy") -> list:
         import json
         proc = subprocess.run([sys.executable, "-c", _REPLAY, str(cache.path), str(slow),
-                               json.dumps(problems)], capture_output=True, text=True,
+                               json.dumps(problems), kernels], capture_output=True, text=True,
                               timeout=300, cwd=ROOT, check=True)
         return json.loads(proc.stdout.strip().splitlines()[-1])
 
     fast, loaded = replay(0.0), replay(1e-3)
     assert not any(r[1] for r in fast + loaded)  # the cap never fired
     assert fast == loaded
+    if numba_available():
+        assert replay(0.0, "compiled") == replay(1e-3, "compiled") == fast
     solved = [r for r in fast if r[0] == "solved"]
-    assert len(solved) >= 4 and all(r[2] >= 1 and "RRT-Connect" in r[3] for r in solved)
+    assert len(solved) >= 4 and all(r[2] >= 1 and "RRT-Connect" in r[4] for r in solved)
 
 
 def test_an_invalid_goal_fails_fast(cache: StableCache, slips: list[Slip],
@@ -371,16 +376,19 @@ def test_internal_failures_give_error_and_the_planner_recovers(
     assert res.status == "error" and "injected OMPL failure" in res.message
 
     calls = {"n": 0}
-    real = rq.validity
 
-    def fails_inside_solve(*args: object) -> np.ndarray:
-        calls["n"] += 1
-        if calls["n"] > 1:  # the pre-check passes, the callbacks inside solve() raise
-            raise ValueError("injected checker failure")
-        return real(*args)  # type: ignore[arg-type]
+    def fails_inside_solve(real: Any) -> Any:
+        def call(*args: object) -> Any:
+            calls["n"] += 1
+            if calls["n"] > 1:  # the pre-check passes, the callbacks inside solve() raise
+                raise ValueError("injected checker failure")
+            return real(*args)
+        return call
 
     with monkeypatch.context() as m:
-        m.setattr(rq, "validity", fails_inside_solve)
+        for name in ("states", "all_states", "edge"):  # whichever path the planner uses
+            m.setattr(tree_planner.checks, name,
+                      fails_inside_solve(getattr(tree_planner.checks, name)))
         res = tree_planner.plan(p, NO_CAP)  # a fired cap would refuse the check instead
     assert res.status == "error" and "injected checker failure" in res.message
     assert not res.capped and calls["n"] == 2  # the first check inside solve() raised

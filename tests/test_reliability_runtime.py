@@ -29,7 +29,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import hexrun.recovery.query as rq
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig
@@ -192,12 +191,13 @@ def _hold_on(stab: Stabiliser, t: float, q: np.ndarray, calls: int) -> list[Deci
 def test_every_candidate_unreachable_holds_and_walks_the_candidates(
         cache: StableCache, monkeypatch: pytest.MonkeyPatch) -> None:
     stab, t, q = _slipped(cache, RuntimeConfig(k=2, list_length=3, candidate_order="paper"))
-    real = rq.validity
+    checks = stab._attempts.planner.checks  # the planner's path, numpy or compiled
+    real = checks.states
 
-    def only_the_start(cmap: Any, problem: Any, Q: np.ndarray) -> np.ndarray:
-        return real(cmap, problem, Q) & np.all(problem.start == Q, axis=1)
+    def only_the_start(problem: Any, Q: np.ndarray) -> np.ndarray:
+        return real(problem, Q) & np.all(problem.start == Q, axis=1)
 
-    monkeypatch.setattr(rq, "validity", only_the_start)  # every goal is invalid
+    monkeypatch.setattr(checks, "states", only_the_start)  # every goal is invalid
     decisions = _hold_on(stab, t, q, 12)
     assert {d.kind for d in decisions} == {Kind.HOLD}
     attempts = stab.log.of("attempt")
@@ -250,14 +250,10 @@ def test_an_ompl_exception_holds_logs_and_moves_on(where: str, cache: StableCach
     if where == "solve":
         monkeypatch.setattr(stab._attempts.planner, "_planner", _Exploding())
     elif where == "validity_callback":  # raised inside OMPL's motion validator
-        real = rq.validity
+        def raising(*args: Any) -> bool:
+            raise RuntimeError("std::bad_cast")
 
-        def raising(cmap: Any, problem: Any, Q: np.ndarray) -> np.ndarray:
-            if len(Q) > 2:
-                raise RuntimeError("std::bad_cast")
-            return real(cmap, problem, Q)
-
-        monkeypatch.setattr(rq, "validity", raising)
+        monkeypatch.setattr(stab._attempts.planner.checks, "edge", raising)
     else:  # the planner breaks its never-raise contract
         def plan(problem: object, budget_s: float) -> object:
             raise RuntimeError("std::bad_cast")

@@ -1,6 +1,6 @@
 """The fast paths of the support rule agree with its reference (hexrun.model.support_reference).
 
-SupportPredictor (vectorised numpy) and hexcache's compiled kernel (numba) against the
+SupportPredictor (vectorised numpy) and hexrun's compiled kernel (numba) against the
 per-configuration loop: exactly for what is discrete (which facets, which tips touch, which
 facet is primary, supported or not), to 1e-12 m or rad for the floats. Configurations: the
 default robot near its stance and anywhere in its joint box, generated robots of 3 to 8 legs
@@ -153,14 +153,18 @@ def assert_predictor_agrees(tips: np.ndarray, com: np.ndarray, contact_tol: floa
 
 
 def assert_kernel_agrees(tips: np.ndarray, com: np.ndarray, contact_tol: float) -> None:
-    """hexcache's compiled kernel, function by function, against the reference."""
-    kernel = pytest.importorskip("hexcache.validity.kernel", reason="the kernel needs numba")
+    """hexrun's compiled M_stable kernel, function by function, against the reference."""
+    pytest.importorskip("numba", reason="the kernel needs numba")
+    from hexrun.kernels import compiled
+
+    kernel = compiled()[0]
     n, L = tips.shape[:2]
     sp = SupportPredictor(L, contact_tol)  # the tables of hexcache's checker
     tri = np.ascontiguousarray(sp._tri, dtype=np.int64)
     others = np.ascontiguousarray(sp._others, dtype=np.int64).reshape(len(tri), L - 3)
     pairs = np.ascontiguousarray(sp._pairs, dtype=np.int64)
-    tri_data, chosen = np.empty((len(tri), 8)), np.empty(len(tri), dtype=np.int64)
+    tri_data = np.empty((len(tri), kernel.TRI_COLUMNS))
+    chosen = np.empty(len(tri), dtype=np.int64)
     contact = np.empty(L, dtype=np.int64)
     no_box = (np.zeros((L, 3)), np.ones(3))  # cuboid centres and half edges: not checked
     for k in range(n):

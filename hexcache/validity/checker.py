@@ -77,9 +77,8 @@ class NumpyValidity:
 
 
 class CompiledValidity:
-    """The numba kernel (:mod:`hexcache.validity.kernel`) on a constraint map's tables (read
-    from hexrun's own numpy tables, so both evaluate the same forms and enumerate the tip
-    triples in the same order).
+    """hexrun's compiled M_stable kernel (:mod:`hexrun.kernels.stable`, the robot's copy) on a
+    constraint map's tables (:mod:`hexrun.kernels.tables`).
 
     Construction compiles the edge kernel (which also checks single states), or loads it from
     numba's on-disk cache, so that forked workers inherit compiled code; the batch kernel
@@ -89,25 +88,21 @@ class CompiledValidity:
     name = "numba"
 
     def __init__(self, cmap: ConstraintMap) -> None:
-        from hexcache.validity import kernel
+        from hexrun.kernels import compiled
+        from hexrun.kernels.tables import mode_flags, model_tables, scratch
 
+        kernel = compiled()[0]
         self.cmap = cmap
         self.nq = cmap.model.nq
-        model, cons, sup = cmap.model, cmap.constraints, cmap.support
+        cons, sup = cmap.constraints, cmap.support
         self._edge = kernel.edge_valid
         self._states = kernel.states_valid
-        L, T = model.n_legs, len(sup._tri)
-        c = np.ascontiguousarray
         self._tables = (
-            c(model._W_batch), c(model._com_base), int(model.joints_per_leg),
-            c(sup._tri, dtype=np.int64), c(sup._others, dtype=np.int64),
-            c(sup._pairs, dtype=np.int64), c(cons.centres_in_local), c(cons.inner_half),
-            np.array([cons.roll_limit, cons.pitch_limit]), cons.mode != "orientation",
-            cons.mode != "tips", float(sup.contact_tol), float(cmap.min_margin),
-            bool(sup.every_facet),
-            # scratch: tips, com, monomials, per-triangle planes, chosen facets, contact, q
-            np.empty((L, 3)), np.empty(3), np.empty(model._W_batch.shape[1]), np.empty((T, 8)),
-            np.empty(T, np.int64), np.zeros(L, np.int64), np.empty(self.nq))
+            *model_tables(cmap), np.ascontiguousarray(cons.centres_in_local),
+            np.ascontiguousarray(cons.inner_half),
+            np.array([cons.roll_limit, cons.pitch_limit]), *mode_flags(cons.mode),
+            float(sup.contact_tol), float(cmap.min_margin), bool(sup.every_facet),
+            *scratch(cmap), np.empty(self.nq))
         self.edge_states(np.zeros(2 * self.nq), 1.0)  # compile (or load) now
 
     def edge_states(self, ab: np.ndarray, check_step: float) -> int:

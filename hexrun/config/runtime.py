@@ -29,6 +29,7 @@ from hexrun.config.param import (
 )
 from hexrun.config.table import Problems, Table, read_toml, unknown_keys
 from hexrun.errors import ConfigError
+from hexrun.kernels import KERNEL_CHOICES
 
 MODES = ("tips", "orientation", "both")
 CANDIDATE_ORDERS = ("paper", "central")
@@ -119,6 +120,12 @@ class RuntimeConfig:
         "plan_iterations", "RRT-Connect iterations per planning attempt: the fixed work that "
         "makes plans reproducible (`plan_budget_s` is only a hard cap)", lo=1,
         hi=10_000_000, default=300, **_COUNT)
+    kernels: str = param(
+        "kernels", "the validity rule's path while planning: `compiled` (numba, the extra "
+        "`fast`; an error without it), `numpy` (the reference), or `auto` (compiled when "
+        "numba imports); the same decisions either way "
+        "([runtime.md](runtime.md#two-paths-numpy-and-compiled))", kind=STRING,
+        choices=KERNEL_CHOICES, default="auto")
     shortcut_steps: int = param("shortcut_steps", "shortcut attempts on a planned path",
                                 lo=0, hi=1_000_000, default=32, **_COUNT)
     on_constraint_mismatch: str = param(

@@ -108,10 +108,10 @@ class SupportPredictor:
     each with its own roll and pitch (``facet_roll``, ``facet_pitch``).
 
     This class is the fast path tested against :mod:`hexrun.model.support_reference` (a
-    loop per configuration, the rule's plainest form), as is hexcache's compiled kernel
-    (``hexcache/validity/kernel.py``): tests/test_support_reference.py fails when either
-    disagrees with the reference, and tests/test_validity_kernel.py when the kernel's
-    decisions differ from this class's.
+    loop per configuration, the rule's plainest form), as is the compiled kernel
+    (``hexrun/kernels/stable.py``, which hexcache builds with): tests/test_support_reference.py
+    fails when either disagrees with the reference, and tests/test_validity_kernel.py and
+    tests/test_recovery_kernel.py when the kernels' decisions differ from the numpy code's.
 
     *Computation.* A call costs a fixed number of numpy calls whatever the batch (in passes
     of at most 256 configurations): the points of a batch (tips, CoM, zero) are the columns

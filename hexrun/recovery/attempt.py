@@ -57,7 +57,8 @@ class RecoveryAttempts:
         self.planner = RecoveryPlanner(plan_cmap, seed=config.seed,
                                        straight_line_first=config.straight_line_first,
                                        max_iterations=config.plan_iterations,
-                                       shortcut_steps=config.shortcut_steps)
+                                       shortcut_steps=config.shortcut_steps,
+                                       kernels=config.kernels)
         self.plan_id = 0
         self._no_candidate = False  # "no_candidate" was logged for this detection
 

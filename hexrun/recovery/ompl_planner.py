@@ -25,6 +25,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from hexrun.model.constraints import ConstraintMap
+from hexrun.recovery.checks import checks_for
 from hexrun.recovery.problem import RecoveryProblem, edge_states, path_states
 from hexrun.recovery.query import PlanResult, Query, check_inputs
 
@@ -94,11 +95,10 @@ class _EdgeValidator(ob.MotionValidator):
         try:
             a = np.array(s1[0:self._nq])  # type: ignore[index]
             b = np.array(s2[0:self._nq])  # type: ignore[index]
-            Q = edge_states(a, b, query.problem.check_step)  # type: ignore[union-attr]
         except Exception as exc:
             query.error = exc
             return False
-        return query.check(Q)
+        return query.check_edge(a, b)
 
 
 def _space(lower: np.ndarray, upper: np.ndarray) -> ob.RealVectorStateSpace:
@@ -140,19 +140,23 @@ class RecoveryPlanner:
         straight_line_first: answer with the straight segment start -> goal when it is valid.
         deferred_state_check: let the motion validator decide the full rule for states
             (see :func:`_state_checker`): about half the validity calls of the goal tree.
+        kernels: the validity rule's path, the runtime key ``kernels``: "auto" (compiled
+            when numba imports), "numpy" (the reference) or "compiled"
+            (:mod:`hexrun.recovery.checks`); the same decisions either way.
     """
 
     def __init__(self, cmap: ConstraintMap, *, seed: int = 0, range_: float = DEFAULT_RANGE,
                  straight_line_first: bool = True, deferred_state_check: bool = True,
                  max_iterations: int = DEFAULT_MAX_ITERATIONS,
-                 shortcut_steps: int = DEFAULT_SHORTCUT_STEPS) -> None:
+                 shortcut_steps: int = DEFAULT_SHORTCUT_STEPS, kernels: str = "auto") -> None:
+        self.checks = checks_for(cmap, kernels)  # first: a ConfigError leaves nothing open
         self.ompl_seed = seed_ompl(seed)
         model = cmap.model
         self.nq = model.nq
         self.straight_line_first = bool(straight_line_first)
         self.max_iterations = int(max_iterations)
         self.shortcut_steps = int(shortcut_steps)
-        self._query = Query(cmap)
+        self._query = Query(cmap, self.checks)
         self._space = _space(model.lower, model.upper)
         self._si = ob.SpaceInformation(self._space)
         self._si.setStateValidityChecker(
@@ -272,6 +276,7 @@ class RecoveryPlanner:
                 np.zeros(1), np.ones(1)))))
         finally:
             self._query.cmap = None
+            self._query.checks = None
             for name in ("_start", "_goal", "_simplifier", "_pdef", "_planner", "_si",
                          "_space"):
                 self.__dict__.pop(name, None)

@@ -302,11 +302,18 @@ def in_stable_anchored(cmap: ConstraintMap, problem: RecoveryProblem, Q: np.ndar
     return np.all(np.isfinite(Q), axis=1) & ~viol.outside()
 
 
+def edge_steps(a: np.ndarray, b: np.ndarray, check_step: float) -> int:
+    """The steps n of the segment a -> b (nq,) at check_step [rad]: max(1, ceil(|b - a| /
+    check_step)), 1 when the length is not finite."""
+    d = float(np.linalg.norm(b - a))
+    return max(1, math.ceil(d / check_step)) if math.isfinite(d) else 1
+
+
 def edge_states(a: np.ndarray, b: np.ndarray, check_step: float) -> np.ndarray:
     """States on the segment a -> b (nq,) spaced <= check_step [rad], both ends included:
-    (n + 1, nq) with n = max(1, ceil(|b - a| / check_step))."""
-    d = float(np.linalg.norm(b - a))
-    n = max(1, math.ceil(d / check_step)) if math.isfinite(d) else 1
+    (n + 1, nq) with n = :func:`edge_steps` (the compiled kernel,
+    :func:`hexrun.kernels.recovery.recovery_edge_valid`, makes the same states)."""
+    n = edge_steps(a, b, check_step)
     t = np.linspace(0.0, 1.0, n + 1)[:, None]
     Q = a + t * (b - a)
     Q[0], Q[-1] = a, b  # exactly the ends (a + 1 * (b - a) may round; NaN must not spread)

@@ -15,7 +15,8 @@ from typing import NamedTuple
 import numpy as np
 
 from hexrun.model.constraints import ConstraintMap
-from hexrun.recovery.problem import RecoveryProblem, validity
+from hexrun.recovery.checks import Checks, NumpyChecks
+from hexrun.recovery.problem import RecoveryProblem, edge_steps
 
 STATUSES = ("solved", "no_path", "timeout", "start_invalid", "goal_invalid", "error")
 
@@ -54,11 +55,12 @@ class Query:
     is refused before it starts.
     """
 
-    __slots__ = ("capped", "cmap", "deadline", "error", "fixed_s", "iterations", "max_iterations",
-                 "motions", "per_state_s", "problem", "states")
+    __slots__ = ("capped", "checks", "cmap", "deadline", "error", "fixed_s", "iterations",
+                 "max_iterations", "motions", "per_state_s", "problem", "states")
 
-    def __init__(self, cmap: ConstraintMap) -> None:
+    def __init__(self, cmap: ConstraintMap, checks: Checks | None = None) -> None:
         self.cmap: ConstraintMap | None = cmap
+        self.checks: Checks | None = NumpyChecks(cmap) if checks is None else checks
         self.problem: RecoveryProblem | None = None
         self.deadline = 0.0  # perf_counter() time after which no check may end [s]
         self.states = 0
@@ -91,30 +93,62 @@ class Query:
         """Expected duration of a validity call on n states [s]."""
         return self.fixed_s + n * self.per_state_s
 
-    def validity(self, Q: np.ndarray) -> np.ndarray:
-        """The validity rule on Q (n, nq), timed (updates the cost model) and counted."""
-        t0 = time.perf_counter()
-        ok = validity(self.cmap, self.problem, Q)  # type: ignore[arg-type]
-        dt = time.perf_counter() - t0
-        n = len(Q)
+    def _learn(self, n: int, dt: float) -> None:
+        """Count a validity call on n states that took dt [s] and update the cost model."""
         self.states += n
         if n <= 4:  # ~ the fixed cost
             self.fixed_s += 0.2 * (dt - self.fixed_s)
         else:
             marginal = max(dt - self.fixed_s, 0.0) / n
             self.per_state_s += 0.2 * (marginal - self.per_state_s)
+
+    def validity(self, Q: np.ndarray) -> np.ndarray:
+        """The validity rule on Q (n, nq), timed (updates the cost model) and counted."""
+        t0 = time.perf_counter()
+        ok = self.checks.states(self.problem, Q)  # type: ignore[union-attr,arg-type]
+        self._learn(len(Q), time.perf_counter() - t0)
         return ok
+
+    def _refused(self, n: int) -> bool:
+        """No check after an error or the cap; the cap fires when a call on n states would
+        end after the hard deadline (``capped``)."""
+        if self.error is not None or self.capped:
+            return True
+        if time.perf_counter() + self.cost(n) > self.deadline:
+            self.capped = True
+            return True
+        return False
 
     def check(self, Q: np.ndarray) -> bool:
         """All of Q (n, nq) valid; False after an error, or when the call would end after the
         hard deadline (the cap fires: ``capped``)."""
-        if self.error is not None or self.capped:
-            return False
-        if time.perf_counter() + self.cost(len(Q)) > self.deadline:
-            self.capped = True
+        if self._refused(len(Q)):
             return False
         try:
-            return bool(np.all(self.validity(Q)))
+            t0 = time.perf_counter()
+            ok = self.checks.all_states(self.problem, Q)  # type: ignore[union-attr,arg-type]
+            self._learn(len(Q), time.perf_counter() - t0)
+            return ok
+        except Exception as exc:  # reported by plan(); never let it cross into C++
+            self.error = exc
+            return False
+
+    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Every state of the edge a -> b (nq,) at the problem's check step valid (the n + 1
+        states of :func:`~hexrun.recovery.problem.edge_states` are counted whichever path
+        decides, so the counts do not depend on it); refused as :meth:`check`."""
+        try:
+            n = edge_steps(a, b, self.problem.check_step)  # type: ignore[union-attr]
+        except Exception as exc:
+            self.error = exc
+            return False
+        if self._refused(n + 1):
+            return False
+        try:
+            t0 = time.perf_counter()
+            ok = self.checks.edge(self.problem, a, b, n)  # type: ignore[union-attr,arg-type]
+            self._learn(n + 1, time.perf_counter() - t0)
+            return ok
         except Exception as exc:  # reported by plan(); never let it cross into C++
             self.error = exc
             return False

@@ -1,5 +1,5 @@
-"""The compiled validity kernel (numba): hexrun's M_stable test for one state and a whole edge. It
-evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
+"""The compiled M_stable kernel (numba, optional): hexrun's M_stable test for one state and a
+whole edge. It evaluates, for a configuration ``q`` (nq,) [rad], the same chain as
 :meth:`hexrun.model.constraints.ConstraintMap.in_stable`: the tip and centre-of-mass forms of
 :class:`hexrun.model.kinematics.HexapodModel`, every tip triple's plane of
 :class:`hexrun.model.support.SupportPredictor`, the facet rule (which resting facets the
@@ -9,7 +9,8 @@ required (:meth:`hexrun.model.support.SupportPredictor._facet_margins`). The ari
 the numpy code operation by operation; see docs/method.md (compiled validity kernel) for
 what is and is not bit-equal. Like the numpy code it is a fast path of the support rule's
 reference, :mod:`hexrun.model.support_reference` (tests/test_support_reference.py).
-Importing this module imports numba: use :mod:`hexcache.validity.checker` instead.
+The functions are plain Python here (this module never imports numba):
+:func:`hexrun.kernels.compiled` compiles them in place, cached on disk.
 """
 
 from __future__ import annotations
@@ -17,19 +18,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from hexrun.model.support import PLANE_TOL as SUPPORT_TOL
 
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 MARGIN_SIDE_TOL = 1e-7
 """[m] "on one side of an edge" slack of hexrun's polygon margin."""
 
-# rows of the per-triangle scratch ``tri_data`` (T, 8)
-_NX, _NY, _NZ, _NORM, _OFFSET, _HOLDS, _SCORE, _INSIDE = range(8)
+# columns of the per-triangle scratch ``tri_data`` (T, TRI_COLUMNS)
+_NX, _NY, _NZ, _NORM, _OFFSET, _HOLDS, _SCORE, _INSIDE, _ABOVE = range(9)
+TRI_COLUMNS = 9
+KERNELS = ("forward", "support_planes", "facets_to_check", "polygon_margin", "facet_margin",
+           "facet_meets_constraints", "valid_state", "states_valid", "edge_valid")
+"""The functions :func:`hexrun.kernels.compiled` compiles (callees first)."""
 
 
-@njit(**_JIT)
 def forward(q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_leg: int,
             tips: np.ndarray, com: np.ndarray, mono: np.ndarray) -> None:
     """Tips (L, 3) and CoM (3,) in B [m] of one configuration, written into ``tips``/``com``.
@@ -69,7 +71,6 @@ def forward(q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_leg: 
     com[0], com[1], com[2] = s0 + com_base[0], s1 + com_base[1], s2 + com_base[2]
 
 
-@njit(**_JIT)
 def support_planes(tips: np.ndarray, com: np.ndarray, tri: np.ndarray, others: np.ndarray,
                    tri_data: np.ndarray) -> None:
     """Every tip triple's plane: raw normal towards the CoM, its norm, offset, whether it
@@ -100,6 +101,7 @@ def support_planes(tips: np.ndarray, com: np.ndarray, tri: np.ndarray, others: n
             above = d_k >= -SUPPORT_TOL * norm
         tri_data[t, _NX], tri_data[t, _NY], tri_data[t, _NZ] = nx, ny, nz
         tri_data[t, _NORM], tri_data[t, _OFFSET] = norm, offset
+        tri_data[t, _ABOVE] = 1.0 if above else 0.0
         if not above:  # never holds: the CoM test cannot change that
             tri_data[t, _HOLDS], tri_data[t, _SCORE] = 0.0, -np.inf
             tri_data[t, _INSIDE] = -np.inf
@@ -126,7 +128,6 @@ def support_planes(tips: np.ndarray, com: np.ndarray, tri: np.ndarray, others: n
         tri_data[t, _INSIDE] = inside
 
 
-@njit(**_JIT)
 def facets_to_check(tri_data: np.ndarray, chosen: np.ndarray, every_facet: bool) -> int:
     """The facet rule: which triangles' planes the constraints must hold on, written to
     ``chosen``; returns how many (0: no resting support, the state is invalid).
@@ -153,7 +154,6 @@ def facets_to_check(tri_data: np.ndarray, chosen: np.ndarray, every_facet: bool)
     return 1
 
 
-@njit(**_JIT)
 def polygon_margin(tips: np.ndarray, com: np.ndarray, n0: float, n1: float, n2: float,
                    contact: np.ndarray, pairs: np.ndarray) -> float:
     """hexrun's static stability margin [m]: signed distance of the CoM projection to the
@@ -187,33 +187,37 @@ def polygon_margin(tips: np.ndarray, com: np.ndarray, n0: float, n1: float, n2: 
     return margin if math.isfinite(margin) else -np.inf
 
 
-@njit(**_JIT)
+def facet_margin(tips: np.ndarray, com: np.ndarray, tri: np.ndarray, tri_data: np.ndarray,
+                 t: int, contact_tol: float, pairs: np.ndarray, contact: np.ndarray) -> float:
+    """hexrun's rule 3 on triangle ``t``'s plane [m]: the contacts are the tips within
+    ``contact_tol`` of the plane and the triangle's own three; with exactly three, the
+    triangle's own distance (``tri_data``'s inside), else the contact polygon's."""
+    norm = tri_data[t, _NORM]
+    n0, n1, n2 = tri_data[t, _NX] / norm, tri_data[t, _NY] / norm, tri_data[t, _NZ] / norm
+    height = -tri_data[t, _OFFSET] / norm
+    count = 0
+    for k in range(tips.shape[0]):
+        dist = tips[k, 0] * n0 + tips[k, 1] * n1 + tips[k, 2] * n2 + height
+        own = k == tri[t, 0] or k == tri[t, 1] or k == tri[t, 2]
+        contact[k] = 1 if own or abs(dist) <= contact_tol else 0
+        count += contact[k]
+    if count > 3:
+        return polygon_margin(tips, com, n0, n1, n2, contact, pairs)
+    return tri_data[t, _INSIDE]
+
+
 def facet_meets_constraints(tips: np.ndarray, com: np.ndarray, tri: np.ndarray,
                             tri_data: np.ndarray, t: int,
                             centres: np.ndarray, half: np.ndarray, limits: np.ndarray,
                             check_tips: bool, check_angles: bool, contact_tol: float,
                             min_margin: float, pairs: np.ndarray, contact: np.ndarray) -> bool:
-    """Resting on triangle ``t``'s plane: margin (when required), Theta and the cuboids.
-
-    The margin is hexrun's rule 3: the contacts are the tips within ``contact_tol`` of the
-    plane and the triangle's own three; with exactly three, the triangle's own distance
-    (``tri_data``'s inside), else the contact polygon's."""
+    """Resting on triangle ``t``'s plane: margin (when required, :func:`facet_margin`),
+    Theta and the cuboids."""
     norm = tri_data[t, _NORM]
     n0, n1, n2 = tri_data[t, _NX] / norm, tri_data[t, _NY] / norm, tri_data[t, _NZ] / norm
-    if min_margin > 0.0:
-        height = -tri_data[t, _OFFSET] / norm
-        count = 0
-        for k in range(tips.shape[0]):
-            dist = tips[k, 0] * n0 + tips[k, 1] * n1 + tips[k, 2] * n2 + height
-            own = k == tri[t, 0] or k == tri[t, 1] or k == tri[t, 2]
-            contact[k] = 1 if own or abs(dist) <= contact_tol else 0
-            count += contact[k]
-        if count > 3:
-            margin = polygon_margin(tips, com, n0, n1, n2, contact, pairs)
-        else:
-            margin = tri_data[t, _INSIDE]
-        if not margin >= min_margin:
-            return False
+    if min_margin > 0.0 and not (facet_margin(tips, com, tri, tri_data, t, contact_tol, pairs,
+                                              contact) >= min_margin):
+        return False
     pitch = -math.asin(-1.0 if n0 < -1.0 else (1.0 if n0 > 1.0 else n0))
     roll = math.atan2(n1, n2)
     if check_angles and not (abs(roll) <= limits[0] and abs(pitch) <= limits[1]):
@@ -230,8 +234,7 @@ def facet_meets_constraints(tips: np.ndarray, com: np.ndarray, tri: np.ndarray,
     return True
 
 
-@njit(**_JIT)
-def _valid(q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_leg: int,
+def valid_state(q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_leg: int,
            tri: np.ndarray, others: np.ndarray, pairs: np.ndarray, centres: np.ndarray,
            half: np.ndarray, limits: np.ndarray, check_tips: bool, check_angles: bool,
            contact_tol: float, min_margin: float, every_facet: bool, tips: np.ndarray,
@@ -251,7 +254,6 @@ def _valid(q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_leg: i
 
 
 # ------------------------------------------------------------------ entry points
-@njit(**_JIT)
 def states_valid(Q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_leg: int,
                  tri: np.ndarray, others: np.ndarray, pairs: np.ndarray, centres: np.ndarray,
                  half: np.ndarray, limits: np.ndarray, check_tips: bool, check_angles: bool,
@@ -263,12 +265,11 @@ def states_valid(Q: np.ndarray, W: np.ndarray, com_base: np.ndarray, joints_per_
     for i in range(Q.shape[0]):
         for k in range(Q.shape[1]):
             q[k] = Q[i, k]
-        out[i] = 1 if _valid(q, W, com_base, joints_per_leg, tri, others, pairs, centres, half,
+        out[i] = 1 if valid_state(q, W, com_base, joints_per_leg, tri, others, pairs, centres, half,
                              limits, check_tips, check_angles, contact_tol, min_margin,
                              every_facet, tips, com, mono, tri_data, chosen, contact) else 0
 
 
-@njit(**_JIT)
 def edge_valid(ab: np.ndarray, check_step: float, W: np.ndarray, com_base: np.ndarray,
                joints_per_leg: int, tri: np.ndarray, others: np.ndarray, pairs: np.ndarray,
                centres: np.ndarray, half: np.ndarray, limits: np.ndarray, check_tips: bool,
@@ -279,7 +280,7 @@ def edge_valid(ab: np.ndarray, check_step: float, W: np.ndarray, com_base: np.nd
     ``check_step`` [rad], is in M_stable, checked from the end state back towards ``a`` (not
     checked) and stopping at the first invalid one: the number of states evaluated, negated
     when one is invalid. Scratch: ``tips`` (L, 3), ``com`` (3,), ``mono`` (3^J,),
-    ``tri_data`` (T, 8), ``chosen`` (T,) int64, ``contact`` (L,) int64, ``q`` (nq,)."""
+    ``tri_data`` (T, TRI_COLUMNS), ``chosen`` (T,) int64, ``contact`` (L,) int64, ``q`` (nq,)."""
     nq = ab.shape[0] // 2
     sq = 0.0
     for i in range(nq):
@@ -291,7 +292,7 @@ def edge_valid(ab: np.ndarray, check_step: float, W: np.ndarray, com_base: np.nd
         t = k / n
         for i in range(nq):
             q[i] = ab[i] + t * (ab[nq + i] - ab[i])
-        if not _valid(q, W, com_base, joints_per_leg, tri, others, pairs, centres, half,
+        if not valid_state(q, W, com_base, joints_per_leg, tri, others, pairs, centres, half,
                       limits, check_tips, check_angles, contact_tol, min_margin, every_facet,
                       tips, com, mono, tri_data, chosen, contact):
             return -(n - k + 1)
