@@ -101,7 +101,8 @@ class Stabiliser:
             cache.model, cache.cycle_q, travel_limit=cfg.track_travel,
             speed_limit=cfg.track_speed, rate_samples=cfg.track_rate_samples,
             arm_samples=cfg.track_arm_samples, contact_tol=self.cmap.support.contact_tol,
-            sample_dt=cycle_sample_dt(cache.cycle_time, cache.cycle_period))
+            sample_dt=cycle_sample_dt(cache.cycle_time, cache.cycle_period),
+            kernels=cfg.kernels)
         self.ground = GroundPlane(enabled=cfg.estimate_ground,
                                   time_constant=cfg.ground_time_constant,
                                   rate_limit=cfg.ground_rate_limit, max_tilt=cfg.ground_tilt_max)

@@ -121,9 +121,9 @@ class RuntimeConfig:
         "makes plans reproducible (`plan_budget_s` is only a hard cap)", lo=1,
         hi=10_000_000, default=300, **_COUNT)
     kernels: str = param(
-        "kernels", "the validity rule's path while planning: `compiled` (numba, the extra "
-        "`fast`; an error without it), `numpy` (the reference), or `auto` (compiled when "
-        "numba imports); the same decisions either way "
+        "kernels", "the path of the planner's validity checks and the tracker's pair "
+        "monitor: `compiled` (numba, the extra `fast`; an error without it), `numpy` (the "
+        "reference), or `auto` (compiled when numba imports); the same decisions either way "
         "([runtime.md](runtime.md#two-paths-numpy-and-compiled))", kind=STRING,
         choices=KERNEL_CHOICES, default="auto")
     shortcut_steps: int = param("shortcut_steps", "shortcut attempts on a planned path",

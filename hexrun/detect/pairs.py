@@ -37,10 +37,13 @@ class PairMonitor:
     Args:
         n_legs: L. rate_samples: samples in the rate fit (>= 2).
         travel_limit: [m]. speed_limit: [m/s].
+        compiled: take each sample's step with the compiled kernel
+            (:mod:`hexrun.kernels.pairs`, the same bits) instead of the numpy code (the
+            reference); construction then compiles it, or loads it from numba's cache.
     """
 
     def __init__(self, n_legs: int, rate_samples: int, travel_limit: float,
-                 speed_limit: float) -> None:
+                 speed_limit: float, *, compiled: bool = False) -> None:
         self.rate_samples = int(rate_samples)
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
         self._ref = np.zeros((n_legs, n_legs))  # pair distances when both went down [m]
@@ -54,7 +57,16 @@ class PairMonitor:
         self._both = np.zeros((n_legs, n_legs), dtype=bool)
         self._was_down = np.zeros(n_legs, dtype=bool)
         self._touchdown_error = np.zeros((n_legs, 3))  # tip - cycle tip when put down [m]
+        self._step = None
         self.reset()
+        if compiled:
+            from hexrun.kernels import compiled as kernels
+
+            self._step = kernels()[2].pair_step
+            self._down = np.zeros(n_legs, dtype=bool)  # the kernel's copy of ``down``
+            self._speed_pair = np.zeros((n_legs, n_legs))
+            self.update(0.0, np.zeros((n_legs, 3)), self._down, np.zeros((n_legs, 3)), False)
+        self.reset()  # (after the compiling call: no foot was down, nothing else is kept)
 
     def reset(self) -> None:
         """Forget the distances (the robot left its cycle)."""
@@ -69,6 +81,8 @@ class PairMonitor:
         """The pairs at joint sample time ``t`` [s]: its foot tips (L, 3) in B [m], the feet
         judged as supporting ``down`` (L,), the cycle's tips at its sample (L, 3) [m], and
         whether the phase is locked (a new lock starts afresh)."""
+        if self._step is not None:
+            return self._compiled_update(t, tips, down, cycle_tips, locked)
         self._started = self._started and locked
         diff = np.subtract(tips[:, None, :], tips[None, :, :], out=self._diff)
         np.multiply(diff, diff, out=diff)
@@ -101,6 +115,26 @@ class PairMonitor:
             speed_pair = np.zeros_like(dist)
         travel = np.abs(change).max(axis=1)
         speed = np.abs(speed_pair).max(axis=1)
+        return self._step_of(tips, cycle_tips, change, speed_pair, travel, speed)
+
+    def _compiled_update(self, t: float, tips: np.ndarray, down: np.ndarray,
+                         cycle_tips: np.ndarray, locked: bool) -> PairStep:
+        """:meth:`update` by the compiled kernel (one call; the same arrays and bits)."""
+        self._down[:] = down  # one writable bool array type for the kernel
+        slot = self._count % self.rate_samples
+        self._count += 1
+        travel, speed = np.empty(len(self._down)), np.empty(len(self._down))
+        self._started = self._step(  # type: ignore[misc]
+            float(t), np.ascontiguousarray(tips, dtype=np.float64), self._down,
+            np.ascontiguousarray(cycle_tips, dtype=np.float64), self._started and locked, slot,
+            self._count >= self.rate_samples, self._ref, self._since, self._judged,
+            self._times, self._changes, self._dist, self._both, self._was_down,
+            self._touchdown_error, self._speed_pair, travel, speed)
+        return self._step_of(tips, cycle_tips, self._changes[slot], self._speed_pair, travel,
+                             speed)
+
+    def _step_of(self, tips: np.ndarray, cycle_tips: np.ndarray, change: np.ndarray,
+                 speed_pair: np.ndarray, travel: np.ndarray, speed: np.ndarray) -> PairStep:
         legs: tuple[int, ...] = ()
         if travel.max() > self.travel_limit or speed.max() > self.speed_limit:
             drift = tips - cycle_tips - self._touchdown_error  # (L, 3) in B
@@ -131,11 +165,24 @@ class PairMonitor:
         return tuple(explain) if explain else tuple(int(over[k]) for k in order)
 
     def _rate(self) -> np.ndarray:
-        """(L, L) least-squares slope of each pair's distance change over the ring [m/s]."""
-        t = self._times - self._times.sum() / len(self._times)  # as np.mean
-        den = float(t @ t)
+        """(L, L) least-squares slope of each pair's distance change over the ring [m/s].
+
+        Every sum is taken in slot order, one term after the other (what numpy's sum, dot
+        and matmul do for the default 3 samples; spelt out so that longer fits do not depend
+        on a BLAS's order, and the compiled kernel gives the same bits)."""
+        times = self._times.tolist()
+        mean = times[0]
+        for v in times[1:]:
+            mean += v
+        t = [v - mean / len(times) for v in times]
+        den = 0.0
+        for v in t:
+            den += v * v
         n_legs = self._changes.shape[1]
         if den <= 0.0:
             return np.zeros((n_legs, n_legs))
         # the mean of the changes cancels (sum t = 0): slope = sum_k t_k c_k / sum t^2
-        return (t @ self._changes.reshape(len(t), -1)).reshape(n_legs, n_legs) / den
+        slope = t[0] * self._changes[0]
+        for k in range(1, len(t)):
+            slope = slope + t[k] * self._changes[k]
+        return slope / den

@@ -19,6 +19,7 @@ from hexrun.detect.pairs import PairMonitor
 from hexrun.detect.phase import PhaseEstimator, PhaseState
 from hexrun.detect.schedule import ContactSchedule
 from hexrun.errors import ConfigError
+from hexrun.kernels import use_compiled
 from hexrun.model.kinematics import HexapodModel
 
 
@@ -65,6 +66,8 @@ class CycleTracker:
         contact_tol: a cycle tip this close to the lowest tip of its sample is on the
             ground [m] (the contact pattern).
         sample_dt: the time between cycle samples at the gait's pace [s], or None.
+        kernels: the pair monitor's path, as the runtime key ``kernels`` ("numpy", the
+            reference; "compiled"; "auto"): the same bits either way.
 
     Attributes:
         schedule: the cycle's contact schedule. phase: the phase estimate.
@@ -72,7 +75,8 @@ class CycleTracker:
 
     def __init__(self, model: HexapodModel, cycle_q: np.ndarray, *, travel_limit: float,
                  speed_limit: float, rate_samples: int, arm_samples: int,
-                 contact_tol: float, sample_dt: float | None = None) -> None:
+                 contact_tol: float, sample_dt: float | None = None,
+                 kernels: str = "numpy") -> None:
         if not (travel_limit > 0 and speed_limit > 0 and rate_samples >= 2
                 and arm_samples >= 1):
             raise ConfigError("runtime.track_*", (travel_limit, speed_limit, rate_samples,
@@ -82,7 +86,8 @@ class CycleTracker:
         cycle_q = np.ascontiguousarray(cycle_q, dtype=float)  # (n, nq)
         self.schedule = ContactSchedule(model, cycle_q, contact_tol)
         self.phase = PhaseEstimator(cycle_q, sample_dt, arm_samples)
-        self.pairs = PairMonitor(model.n_legs, rate_samples, travel_limit, speed_limit)
+        self.pairs = PairMonitor(model.n_legs, rate_samples, travel_limit, speed_limit,
+                                 compiled=use_compiled(kernels))
         self._none = np.zeros(model.n_legs, dtype=bool)
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
         self.rate_samples, self.arm_samples = int(rate_samples), int(arm_samples)
