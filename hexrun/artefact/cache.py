@@ -13,8 +13,9 @@ from hexrun.index import KDIndex
 from hexrun.model.constraints import ConstraintMap, Constraints
 from hexrun.model.kinematics import HexapodModel
 
-_ARRAYS = ("cycle_phase", "cycle_time", "cycle_q", "seed_index", "seed_phase", "points", "tree",
-           "parent", "depth")
+_STRUCTURE = ("tree", "parent", "depth")  # None in the robot's load
+_ARRAYS = ("cycle_phase", "cycle_time", "cycle_q", "seed_index", "seed_phase", "points",
+           *_STRUCTURE)
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,7 +40,8 @@ class StableCache:
         seed_index: (n_trees,) cycle sample each tree was grown from. seed_phase: its phase.
         points: (N, nq) the point cloud P, every point in M_stable [rad].
         tree: (N,) tree id. parent: (N,) parent index, -1 at the roots.
-        depth: (N,) edges from the root.
+        depth: (N,) edges from the root. All three None when loaded without the forest's
+            structure (``load(..., forest=False)``, the robot's load).
         index: the KD-tree over ``points``.
         check_step: the recovery's edge-check step [rad] (checked, see the reader).
         notes: what the reader has to say about an older file (one line each; e.g. the
@@ -64,15 +66,21 @@ class StableCache:
     seed_index: np.ndarray
     seed_phase: np.ndarray
     points: np.ndarray
-    tree: np.ndarray
-    parent: np.ndarray
-    depth: np.ndarray
+    tree: np.ndarray | None
+    parent: np.ndarray | None
+    depth: np.ndarray | None
     index: KDIndex
     check_step: float
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        structure = [getattr(self, name) is None for name in _STRUCTURE]
+        if any(structure) and not all(structure):
+            raise ArtefactValueError("tree, parent and depth are all given or all None",
+                                     file=str(self.path))
         for name in _ARRAYS:
+            if getattr(self, name) is None:
+                continue
             arr = np.asarray(getattr(self, name))
             if arr.flags.writeable:
                 arr = arr.copy()
@@ -88,10 +96,15 @@ class StableCache:
                     "seed_phase": (n_trees,), "points": (n, nq), "tree": (n,),
                     "parent": (n,), "depth": (n,)}
         for name, shape in expected.items():
-            if getattr(self, name).shape != shape:
+            if getattr(self, name) is not None and getattr(self, name).shape != shape:
                 raise ArtefactValueError(
                     f"{name} has shape {getattr(self, name).shape}, expected {shape}",
                     file=str(self.path))
+
+    @property
+    def has_forest(self) -> bool:
+        """The forest's structure (tree, parent, depth) was loaded."""
+        return self.tree is not None
 
     @property
     def n_points(self) -> int:

@@ -58,7 +58,7 @@ is derived for (the build's ``tip_resolution_mm`` default)."""
 _THREAD_BYTES = 1 << 16  # hash arrays at least this large on the worker thread
 
 
-def load(path: str | Path, *, check_points: str = "sample") -> StableCache:
+def load(path: str | Path, *, check_points: str = "sample", forest: bool = True) -> StableCache:
     """Load and verify a cache artefact.
 
     Args:
@@ -66,6 +66,12 @@ def load(path: str | Path, *, check_points: str = "sample") -> StableCache:
         check_points: which stored points to re-check against M_stable under the stored
             model and constraints: ``"none"``, ``"sample"`` (every root plus a fixed sample
             of :data:`~hexrun.artefact.rules.SAMPLE_SIZE` points) or ``"all"``.
+        forest: also read the forest's structure (``/forest/tree``, ``parent``, ``depth``)
+            and check it against the points. False is the robot's load: the runtime never
+            reads the structure, so it is neither read nor hashed (its headers are still
+            checked), the cache's ``tree``, ``parent`` and ``depth`` are None, and the
+            checks that need it (the trees' roots are the seeds' cycle samples; the sample
+            of checked points includes the roots) are left to ``hexcache inspect``.
 
     Returns:
         The verified cache; all its arrays are read-only.
@@ -82,19 +88,26 @@ def load(path: str | Path, *, check_points: str = "sample") -> StableCache:
         problem = global_heap_problem(path)  # before HDF5 reads any string
         if problem is not None:
             raise NotAnArtefactError(f"damaged global heap: {problem}", file=str(path))
-        return _Loader(f, str(path)).load(path, check_points)
+        return _Loader(f, str(path)).load(path, check_points, forest)
+
+
+STRUCTURE = (S.D_TREE, S.D_PARENT, S.D_DEPTH)
+"""The forest's structure: what ``load(..., forest=False)`` leaves in the file."""
 
 
 class _Loader(FileChecks):
     """One load of one open file, after :class:`FileChecks`: the data, its values, the
     model, the constraints, the index and the point check."""
 
-    def load(self, path: Path, check_points: str) -> StableCache:
+    def load(self, path: Path, check_points: str, forest: bool) -> StableCache:
         self.refuse_unsafe()
         self.check_format()
         version = self.check_version()
         attrs = self.check_attributes(version)
         datasets = self.check_datasets(attrs)
+        if not forest:  # the robot's load: the structure stays in the file
+            for name in STRUCTURE:
+                datasets.pop(name)
         with ThreadPoolExecutor(max_workers=1) as pool:
             data, pending = self.read_all(datasets, pool)
             try:
@@ -201,9 +214,10 @@ class _Loader(FileChecks):
         if not np.array_equal(seed_phase, phase[seed_index]):
             raise self.err(ArtefactValueError, f"seed phases are not the phases of the cycle "
                            f"samples named by /{S.D_SEED_INDEX}", "/" + S.D_SEED_PHASE)
-        points, tree, parent, depth = (data[S.D_POINTS], data[S.D_TREE], data[S.D_PARENT],
-                                       data[S.D_DEPTH])
-        self.value_error(forest_problem(points, tree, parent, depth, n_trees, q, seed_index))
+        points = data[S.D_POINTS]
+        tree, parent, depth = (data.get(name) for name in STRUCTURE)
+        if tree is not None:
+            self.value_error(forest_problem(points, tree, parent, depth, n_trees, q, seed_index))
 
         model = self.model(attrs, data[S.D_URDF], nq, n_legs)
         every_facet = S.every_facet_rule(S.parse_version(version))
@@ -305,17 +319,20 @@ class _Loader(FileChecks):
             raise self.err(IndexCorruptError, f"the index cannot be used: "
                            f"{type(exc).__name__}: {exc}", "/" + S.G_INDEX) from exc
 
-    def check_stable(self, cmap: ConstraintMap, points: np.ndarray, tree: np.ndarray,
-                     parent: np.ndarray, depth: np.ndarray, n_trees: int, which: str) -> None:
-        roots = tree_roots(tree, parent, n_trees)
+    def check_stable(self, cmap: ConstraintMap, points: np.ndarray, tree: np.ndarray | None,
+                     parent: np.ndarray | None, depth: np.ndarray | None, n_trees: int,
+                     which: str) -> None:
+        roots = np.zeros(0, np.int64) if tree is None else tree_roots(tree, parent, n_trees)
         idx = np.arange(len(points)) if which == "all" else sample_indices(len(points), roots)
         ok = cmap.in_stable(points[idx])
         if ok.all():
             return
         bad = idx[~ok]
         k = int(bad[0])
+        where = "" if tree is None or depth is None else \
+            f" (tree {int(tree[k])}, depth {int(depth[k])})"
         raise self.err(ModelMismatchError,
                        f"{bad.size} of {idx.size} checked points are not in M_stable (mode "
                        f"{cmap.constraints.mode!r}) under the stored robot model and "
-                       f"constraints; first: point {k} (tree {int(tree[k])}, depth "
-                       f"{int(depth[k])}): {cmap.explain_unstable(points[k])}", "/" + S.D_POINTS)
+                       f"constraints; first: point {k}{where}: "
+                       f"{cmap.explain_unstable(points[k])}", "/" + S.D_POINTS)
