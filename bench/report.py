@@ -96,8 +96,14 @@ def _tick(d: dict[str, Any]) -> Figure:
     t = d["stable_tick"]
     med, p99, imu = t["stable_tick_us"]["median"], t["stable_tick_us"]["p99"], \
         t["imu_call_us"]["median"]
-    return Figure(f"median {med:.0f} µs, p99 {p99:.0f} µs; the IMU call {imu:.0f} µs in the same "
-                  f"run ({med / imu:.1f}×)",
+    other = "".join(
+        f"; {name} path: {r['stable_tick_us']['median']:.0f} µs, the IMU call "
+        f"{r['imu_call_us']['median']:.0f} µs "
+        f"({r['stable_tick_us']['median'] / r['imu_call_us']['median']:.1f}×)"
+        for name, r in t.get("other_paths", {}).items())
+    path = f"{t['kernels']} path: " if "kernels" in t else ""
+    return Figure(f"{path}median {med:.0f} µs, p99 {p99:.0f} µs; the IMU call {imu:.0f} µs in "
+                  f"the same run ({med / imu:.1f}×){other}",
                   med <= t["targets_us"]["median"] and p99 <= t["targets_us"]["p99"])
 
 
@@ -161,17 +167,40 @@ def _recovery(d: dict[str, Any]) -> Figure:
 
 
 def _plain_ompl(d: dict[str, Any]) -> Figure:
-    v = d["recovery"]["median_ratio_plain_over_hexrun"]
-    return Figure(f"{v:.1f}× slower than hexrun, same run", v >= 5.0)
+    rec = d["recovery"]
+    v = rec["median_ratio_plain_over_hexrun"]
+    if "median_ratio_plain_over_hexrun_numpy" not in rec:
+        return Figure(f"{v:.1f}× slower than hexrun, same run", v >= 5.0)
+    return Figure(f"{v:.1f}× slower than hexrun ({rec['kernels']} path), "
+                  f"{rec['median_ratio_plain_over_hexrun_numpy']:.1f}× than its numpy path, "
+                  f"same run", v >= 5.0)
+
+
+def _compile(d: dict[str, Any]) -> Figure:
+    c = d.get("compile")
+    if c is None or not c["numba"]:
+        return Figure("not measured", None)
+    return Figure(f"{c['cold_cache_s']:.1f} s with an empty numba cache, {c['warm_cache_s']:.2f} s"
+                  f" with it filled (a planner made in a fresh process, numba's import "
+                  f"included; medians of {c['runs']})", None)
 
 
 def _million_load(d: dict[str, Any]) -> Figure:
     m = d.get("import_load_memory_1000000")
     if m is None:
         return Figure("not measured", None)
-    return Figure(f"load {m['load_s']:.2f} s (median of {m['runs']} processes), "
-                  f"{m['rss_after_load_mb']:.0f} MB resident",
-                  m["load_s"] <= 1.0 and m["rss_after_load_mb"] <= 300)
+    if "robot_load_s" not in m:  # measured before the robot's load existed
+        return Figure(f"load {m['load_s']:.2f} s (median of {m['runs']} processes), "
+                      f"{m['rss_after_load_mb']:.0f} MB resident",
+                      m["load_s"] <= 1.0 and m["rss_after_load_mb"] <= 300)
+    compiled = m.get("robot_rss_with_compiled_planner_mb")
+    return Figure(f"the robot's load (forest=False) {m['robot_load_s']:.2f} s, "
+                  f"{m['robot_rss_after_load_mb']:.0f} MB resident"
+                  + (f" ({compiled:.0f} MB with the compiled path's planner)" if compiled
+                     else "")
+                  + f"; the full load {m['load_s']:.2f} s, {m['rss_after_load_mb']:.0f} MB "
+                  f"(medians of {m['runs']} processes each, alternating)",
+                  m["robot_load_s"] <= 1.0 and m["robot_rss_after_load_mb"] <= 300)
 
 
 def _load(d: dict[str, Any]) -> Figure:
@@ -262,6 +291,8 @@ ROWS = (
         "≥ 99 %, median ≤ 5 ms", _recovery),
     Row("plain OMPL RRT-Connect with a per-state Python checker, same slips", "runtime.py",
         "runtime.json", "≥ 5× slower than hexrun", _plain_ompl),
+    Row("the compiled path's first call: compile (cold cache) or load (warm)", "runtime.py",
+        "runtime.json", "—", _compile),
     Row("10⁶-point artefact: load and resident memory", "runtime.py --load", "runtime.json",
         "≤ 1 s, ≤ 300 MB", _million_load),
     Row("artefact load (default cache), `import hexrun`", "runtime.py", "runtime.json",

@@ -212,7 +212,8 @@ def bench_recovery(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int = 24
     rng = np.random.default_rng(seed + 1)
     candidates = [candidate_list(cache, s.q_pre, rng, k=k, radius=radius) for s in slips]
     planners = {
-        "hexrun": RecoveryPlanner(cache.cmap, seed=seed),
+        "hexrun": RecoveryPlanner(cache.cmap, seed=seed),  # compiled when numba imports
+        "hexrun_numpy": RecoveryPlanner(cache.cmap, seed=seed, kernels="numpy"),
         "hexrun_rrt": RecoveryPlanner(cache.cmap, seed=seed, straight_line_first=False),
         "plain_ompl": BaselinePlanner(cache.cmap, seed=seed),
     }
@@ -240,7 +241,9 @@ def bench_recovery(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int = 24
                      "mean_shift_mm": float(np.mean([np.linalg.norm(s.shift)
                                                      for s in slips]) * 1e3)},
         "planners": results,
+        "kernels": planners["hexrun"].checks.name,
         "median_ratio_plain_over_hexrun": base / ours if ours > 0 else float("nan"),
+        "median_ratio_plain_over_hexrun_numpy": base / results["hexrun_numpy"]["median_ms"],
         "median_ratio_plain_over_hexrun_rrt":
             base / results["hexrun_rrt"]["median_ms"],
         "median_ratio_plain_fine_over_hexrun_rrt":
@@ -273,10 +276,12 @@ def bench_recover_call(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int 
     """What the robot waits for: the stabiliser's calls from the slipped joint sample to the
     ``recover`` decision (detection, the problem, planning, densifying and timing the path),
     after one second of walking up to the slip, for the tutorial's slip and ``n_slips``
-    synthetic ones, with the straight segment on and off [ms]."""
+    synthetic ones, with the straight segment on and off, on the compiled path (when numba
+    imports; the first entries) and the numpy path [ms]."""
     from dataclasses import replace
 
     from hexrun import Kind, Stabiliser, load, load_runtime_config
+    from hexrun.kernels import numba_available
 
     cache = load(artefact)
     config = load_runtime_config(DEFAULT_CONFIG)
@@ -284,8 +289,12 @@ def bench_recover_call(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int 
     n, period = len(cache.cycle_q), cache.cycle_period
     sample = {tuple(q): i for i, q in enumerate(cache.cycle_q)}
     out: dict[str, Any] = {}
-    for name, straight in (("straight segment first", True), ("RRT-Connect always", False)):
-        stab = Stabiliser(cache, replace(config, straight_line_first=straight))
+    paths = ["compiled", "numpy"] if numba_available() else ["numpy"]
+    runs = [(f"straight segment first{'' if k == paths[0] else ', ' + k}", True, k)
+            for k in paths]
+    runs += [(f"RRT-Connect always{'' if k == paths[0] else ', ' + k}", False, k) for k in paths]
+    for name, straight, kernels in runs:
+        stab = Stabiliser(cache, replace(config, straight_line_first=straight, kernels=kernels))
         waits, calls, kinds = [], [], Counter()
         t_base = 0.0
         for slip in slips:
@@ -313,7 +322,7 @@ def bench_recover_call(artefact: str | Path = DEFAULT_ARTEFACT, *, n_slips: int 
                 calls.append(c)
             t_base = t + period
         stab.close()
-        out[name] = {"slips": len(slips), "decisions": dict(kinds),
+        out[name] = {"kernels": kernels, "slips": len(slips), "decisions": dict(kinds),
                      "median_ms": float(np.median(waits)), "p99_ms": _pct(waits, 99),
                      "max_ms": float(np.max(waits)),
                      "tutorial_slip_ms": waits[0] if kinds.get("recover") else None,
@@ -353,11 +362,11 @@ def rss():
         return next(int(l.split()[1]) for l in f if l.startswith("VmRSS"))
 r0 = rss()
 t0 = time.perf_counter()
-cache = load(sys.argv[1])
+cache = load(sys.argv[1], forest=sys.argv[2] == "full")
 t1 = time.perf_counter()
 r1 = rss()
 from hexrun.recovery import RecoveryPlanner
-planner = RecoveryPlanner(cache.cmap, seed=0)
+planner = RecoveryPlanner(cache.cmap, seed=0, kernels=sys.argv[3])
 r2 = rss()
 print(t1 - t0, r0, r1, r2)
 """
@@ -371,11 +380,31 @@ def _python(code: str, *args: str) -> list[str]:
 
 def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: int = 5
                              ) -> dict[str, Any]:
-    """``import hexrun`` and artefact load in fresh processes; resident memory after load."""
+    """``import hexrun`` and artefact load in fresh processes; resident memory after load.
+    The full load (``load(path)``, with the forest's structure: what ``inspect`` reads) and
+    the robot's load (``load(path, forest=False)``) alternate in the same run, each followed
+    by a planner on the numpy path; the robot's load is also followed by one on the compiled
+    path (numba's own memory)."""
+    from hexrun.kernels import numba_available
+
     imports = [_python(_IMPORT) for _ in range(runs)]
-    loads = [_python(_LOAD, str(artefact)) for _ in range(runs)]
+    loads, robot, robot_compiled = [], [], []
+    for _ in range(runs):
+        loads.append(_python(_LOAD, str(artefact), "full", "numpy"))
+        robot.append(_python(_LOAD, str(artefact), "robot", "numpy"))
+        if numba_available():
+            robot_compiled.append(_python(_LOAD, str(artefact), "robot", "compiled"))
     bad = sorted({m for row in imports for m in row[2].split(",") if m != "-"})
+
+    def median(rows: list[list[str]], k: int, scale: float = 1.0) -> float | None:
+        return statistics.median(float(r[k]) for r in rows) / scale if rows else None
+
     return {
+        "robot_load_s": median(robot, 0),
+        "robot_load_s_all": [float(r[0]) for r in robot],
+        "robot_rss_after_load_mb": median(robot, 2, 1024),
+        "robot_rss_with_planner_mb": median(robot, 3, 1024),
+        "robot_rss_with_compiled_planner_mb": median(robot_compiled, 3, 1024),
         "import_hexrun_s": statistics.median(float(r[0]) for r in imports),
         "import_hexrun_recovery_s": statistics.median(float(r[1]) for r in imports),
         "workstation_modules_imported": bad,
@@ -388,6 +417,48 @@ def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: i
         "rss_with_planner_mb": statistics.median(int(r[3]) for r in loads) / 1024,
         "runs": runs,
     }
+
+
+_COMPILE = """
+import sys, time
+from hexrun.artefact.reader import load
+cache = load(sys.argv[1])
+t0 = time.perf_counter()
+from hexrun.recovery import RecoveryPlanner
+planner = RecoveryPlanner(cache.cmap, seed=0, kernels="compiled")
+print(time.perf_counter() - t0)
+"""
+
+
+def bench_compile(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: int = 3) -> dict[str, Any]:
+    """The compiled path's first call: a ``RecoveryPlanner`` made in a fresh process with an
+    empty numba cache (``NUMBA_CACHE_DIR`` a new folder: numba compiles every kernel) and
+    then with that cache filled (numba loads them), numba's import included [s]."""
+    import tempfile
+
+    from hexrun.kernels import numba_available
+
+    if not numba_available():
+        return {"numba": False}
+    cold, warm = [], []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as folder:
+            env = {**os.environ, "NUMBA_CACHE_DIR": folder}
+            for times in (cold, warm):
+                out = subprocess.run([sys.executable, "-c", _COMPILE, str(artefact)], env=env,
+                                     capture_output=True, text=True, check=True)
+                times.append(float(out.stdout.split()[-1]))
+    return {"numba": True, "cold_cache_s": statistics.median(cold), "cold_cache_s_all": cold,
+            "warm_cache_s": statistics.median(warm), "warm_cache_s_all": warm, "runs": runs}
+
+
+def _print_compile(c: dict[str, Any]) -> None:
+    if not c["numba"]:
+        print("compiled path: numba is not installed")
+        return
+    print(f"compiled path, the planner's construction in a fresh process: "
+          f"{c['cold_cache_s']:.2f} s with an empty numba cache (compiling), "
+          f"{c['warm_cache_s']:.2f} s with it filled (median of {c['runs']})")
 
 
 # --------------------------------------------------------------------------- report
@@ -409,6 +480,9 @@ def _print_recovery(rec: dict[str, Any]) -> None:
               f"{r['p95_ms']:6.2f}ms {r['mean_attempts']:8.2f} "
               f"{r['mean_states_checked']:8.0f} {_share(r['paths_valid_at_check_step']):>10s} "
               f"{_share(r['straight_segment_answers']):>8s}")
+    print(f"hexrun's checks: {rec['kernels']} (hexrun_numpy: the numpy path)")
+    print(f"median plan time, plain OMPL / hexrun_numpy: "
+          f"{rec['median_ratio_plain_over_hexrun_numpy']:.1f}x")
     print(f"median plan time, plain OMPL / hexrun: {rec['median_ratio_plain_over_hexrun']:.1f}x"
           f" (plain / hexrun_rrt: {rec['median_ratio_plain_over_hexrun_rrt']:.1f}x; plain at "
           f"check_step / hexrun_rrt: {rec['median_ratio_plain_fine_over_hexrun_rrt']:.1f}x)")
@@ -425,6 +499,11 @@ def _print_import(imp: dict[str, Any]) -> None:
     print(f"artefact load {imp['load_s'] * 1e3:.0f} ms (median of {imp['runs']} processes); "
           f"RSS {imp['rss_before_load_mb']:.0f} MB before, {imp['rss_after_load_mb']:.0f} MB "
           f"after load, {imp['rss_with_planner_mb']:.0f} MB with a planner")
+    compiled = imp.get("robot_rss_with_compiled_planner_mb")
+    print(f"the robot's load (forest=False) {imp['robot_load_s'] * 1e3:.0f} ms; RSS "
+          f"{imp['robot_rss_after_load_mb']:.0f} MB after load, "
+          f"{imp['robot_rss_with_planner_mb']:.0f} MB with a planner (numpy path), "
+          + (f"{compiled:.0f} MB with the compiled path" if compiled else "numba not installed"))
 
 
 def bench_stable_tick(artefact: str | Path = DEFAULT_ARTEFACT, *, seconds: float = 60.0
@@ -435,10 +514,23 @@ def bench_stable_tick(artefact: str | Path = DEFAULT_ARTEFACT, *, seconds: float
     (KD-tree radius query, random selection, ring-buffer append). Reports median, p99 and
     the maximum of each call kind [us].
     """
+    from hexrun.kernels import numba_available
+
+    paths = ["compiled", "numpy"] if numba_available() else ["numpy"]
+    runs = {k: _walk_tick(artefact, seconds, k) for k in paths}
+    first = runs[paths[0]]
+    return {**first, "kernels": paths[0],
+            "other_paths": {k: {name: r[name] for name in ("stable_tick_us", "imu_call_us")}
+                            for k, r in runs.items() if k != paths[0]}}
+
+
+def _walk_tick(artefact: str | Path, seconds: float, kernels: str) -> dict[str, Any]:
+    from dataclasses import replace
+
     from hexrun import Stabiliser, load, load_runtime_config
 
     cache = load(artefact)
-    stab = Stabiliser(cache, load_runtime_config(DEFAULT_CONFIG))
+    stab = Stabiliser(cache, replace(load_runtime_config(DEFAULT_CONFIG), kernels=kernels))
     rng = np.random.default_rng(0)
     n = len(cache.cycle_q)
     joints_us: list[float] = []
@@ -476,7 +568,13 @@ def _print_tick(tick: dict[str, Any]) -> None:
     print(f"stable tick (joints: checks + detection + Algorithm 1): median {s['median']:.1f} us, "
           f"p99 {s['p99']:.1f} us, max {s['max']:.1f} us (targets median <= 50, p99 <= 250)")
     print(f"IMU call (checks + detection): median {m['median']:.1f} us, p99 {m['p99']:.1f} us, "
-          f"max {m['max']:.1f} us; decisions {tick['decisions']}")
+          f"max {m['max']:.1f} us; decisions {tick['decisions']} ({tick['kernels']} path; "
+          f"joint / IMU {s['median'] / m['median']:.2f}x)")
+    for name, r in tick["other_paths"].items():
+        js, im = r["stable_tick_us"], r["imu_call_us"]
+        print(f"  {name} path: joint call median {js['median']:.1f} us, p99 {js['p99']:.1f} us;"
+              f" IMU call median {im['median']:.1f} us; joint / IMU "
+              f"{js['median'] / im['median']:.2f}x")
 
 
 SECTIONS = {  # name: (measure, print)
@@ -484,6 +582,7 @@ SECTIONS = {  # name: (measure, print)
     "recover_call": (bench_recover_call, _print_recover_call),
     "recovery": (bench_recovery, _print_recovery),
     "import_load_memory": (bench_import_load_memory, _print_import),
+    "compile": (bench_compile, _print_compile),
 }
 SLIPPED = ("recover_call", "recovery")  # the sections --slips applies to
 
