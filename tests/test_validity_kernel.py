@@ -1,4 +1,5 @@
-"""hexcache's compiled validity kernel decides exactly as hexrun's numpy code.
+"""The compiled M_stable kernel (hexrun.kernels.stable, which hexcache's build checks with)
+decides exactly as hexrun's numpy code.
 
 The comparison is with hexrun's own ``ConstraintMap.in_stable`` (whatever rule hexrun
 implements), so a change of hexrun's support or constraint rule that the kernel does not

@@ -1,9 +1,9 @@
 """The reference of the support rule: how one configuration can rest on planar ground, stated
 as plainly as the rule reads (a loop over its tip triples; docs/method.md, section 4).
 
-:class:`hexrun.model.support.SupportPredictor` (vectorised numpy) and hexcache's compiled
-kernel (numba) are fast paths of this rule and are tested against it
-(tests/test_support_reference.py). Tips and the centre of mass are in the body frame B [m].
+:class:`hexrun.model.support.SupportPredictor` (vectorised numpy) and the compiled kernel
+(numba, :mod:`hexrun.kernels.stable`) are fast paths of this rule and are tested against
+it (tests/test_support_reference.py). Tips and the centre of mass are in the body frame B [m].
 """
 
 from __future__ import annotations
