@@ -171,6 +171,7 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
     "results.plate_trec_legs": _per_leg_trec,
     "results.plate_both_pid_rms": _m(MAIN, "both+pid", "rms_tilt_deg"),
     "results.plate_both_rms": _m(MAIN, "both", "rms_tilt_deg"),
+    "results.plate_pid_rms": _m(MAIN, "pid", "rms_tilt_deg"),
     "results.plate_both_pid_peak_pitch": _m(MAIN, "both+pid", "peak_pitch_deg"),
     "results.plate_both_peak_pitch": _m(MAIN, "both", "peak_pitch_deg"),
     "results.plate_none_sigma": _sig(MAIN, "none"),
@@ -203,6 +204,9 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
                                       f"{sigma(s, lib('slope'), 'none')}"),
     "results.slope_pid_rms": _m(lib("slope"), "pid", "rms_tilt_deg"),
     "results.slope_paths": _m(lib("slope"), "both", "executed_per_recovery", "", 1),
+    "results.slope_both_rms": _m(lib("slope"), "both", "rms_tilt_deg"),
+    "results.slope_both_pid_rms": _m(lib("slope"), "both+pid", "rms_tilt_deg"),
+    "results.ice_trec": _m(lib("ice"), "both", "t_rec_s", " s"),
     "results.ice_pitch_ratio": lambda s: ratio(cond(s, lib("ice"), "none")["sigma_pitch_deg"]
                                                / cond(s, lib("ice"), "both")["sigma_pitch_deg"]),
     "results.ice_none_pitch": _m(lib("ice"), "none", "sigma_pitch_deg"),
