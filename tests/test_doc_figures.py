@@ -73,4 +73,5 @@ def test_the_randomised_table_is_the_runs_own_report() -> None:
     ours = _cells(doc_figures.FIGURES["results.random_table"](sources))
     report = (ROOT / "docs" / "experiment" / "randomised" / "randomised.md").read_text(
         encoding="utf-8")
-    assert ours and ours == _cells(report[report.index("| condition |"):])
+    first = report[report.index("| condition |"):].split("\n\n")[0]  # its first table
+    assert ours and ours == _cells(first)

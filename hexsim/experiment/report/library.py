@@ -11,9 +11,11 @@ from dataclasses import asdict
 from pathlib import Path
 
 from hexrun.atomic import atomic_path, write_text_atomically
+from hexsim.experiment.analysis.bootstrap import intervals
+from hexsim.experiment.analysis.metrics import EARLY_DETECTION_S
 from hexsim.experiment.report.files import json_safe, write_csv
 from hexsim.experiment.report.summary import summary
-from hexsim.experiment.report.tables import CONDITION_TITLES
+from hexsim.experiment.report.tables import CONDITION_TITLES, interval_table
 from hexsim.experiment.run.protocol import ExperimentResult
 from hexsim.experiment.run.randomised import RandomisedResult, distributions
 
@@ -87,6 +89,15 @@ def randomised_markdown(result: RandomisedResult) -> str:
             f"{_f(d['peak_tilt_deg_p90'])} | {d['topple_rate']:.2f} | "
             f"{_f(d['t_rec_s_p50'], ' s')} / {_f(d['t_rec_s_p90'], ' s')} | "
             f"{_f(d['detect_travel_mm_p50'], ' mm', 0)} | {int(d['unrecovered'])} |")
+    rows = result.rows
+    early = sum(int(r.get("early_detection", 0)) for r in rows)
+    no_onset = sum(1 for r in rows if not math.isfinite(float(r["t_onset_s"])))
+    redraws = sum(int(r.get("redraws", 0)) for r in rows if r["condition"] == p.conditions[0])
+    lines += ["", "## Means with 95% intervals (paired by slip)", "",
+              interval_table(intervals(rows, p.conditions)), "",
+              f"Detections more than {EARLY_DETECTION_S * 1e3:.0f} ms before a slip's onset "
+              f"(counted as false): {early}. Runs whose event never started: {no_onset}. "
+              f"Draws refused by the placement rule: {redraws}."]
     return "\n".join(lines) + "\n"
 
 
@@ -130,7 +141,8 @@ def write_randomised(result: RandomisedResult, out: Path) -> dict[str, Path]:
     files = {"runs": write_csv(result.rows, out / "runs.csv")}
     dist = {"protocol": asdict(result.protocol), "wall_s": result.wall_s,
             "scenario_of": {str(k): v for k, v in result.scenario_of.items()},
-            "conditions": distributions(result)}
+            "conditions": distributions(result),
+            "intervals": intervals(result.rows, result.protocol.conditions)}
     files["distributions"] = write_text_atomically(
         out / "distributions.json", json.dumps(json_safe(dist), indent=2) + "\n")
     files["tables"] = write_text_atomically(out / "randomised.md", randomised_markdown(result))
