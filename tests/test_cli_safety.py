@@ -331,6 +331,7 @@ def test_option_mistakes_are_named_as_options(runtime_artefact: Path, tmp_path: 
         (*experiment, "--conditions", "none", "--scenario", "bogus"):
             "error: --scenario: 'bogus' is not one of plate, ice, hole, push, slope",
         (*experiment, "--bag", "zip"): "error: --bag: 'zip' is not one of rosbag1, sqlite3, mcap",
+        (*experiment, "--stream", "test"): "error: --stream: 'test' is not one of reported, tuning",
         ("experiment", CONFIG, "--out", out, "--randomised", "2", "--compute-scale", "2"):
             "error: --compute-scale: not with --randomised (set [experiment] compute_scale in "
             "the config instead)",

@@ -21,11 +21,14 @@ from hexcache.output import (
 )
 from hexsim.control import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.experiment.scenario import KINDS
+from hexsim.experiment.scenario.draws import STREAMS
 from hexsim.experiment.settings import COMPUTE_PARAMS, TIMING_PARAMS
 from hexsim.io.bag import BAG_FORMATS
 
 Condition = choices("Condition", CONDITIONS)
 BagFormat = choices("BagFormat", BAG_FORMATS)
+SeedStream = choices("SeedStream", STREAMS)
+REPORTED = SeedStream(STREAMS[0])
 
 WRITES = ("runs.csv", "plain.csv", "tables.md", "summary.json", "traces.npz", "library.md",
           "randomised.md", "distributions.json", "randomised.png")
@@ -70,7 +73,13 @@ def experiment(
                                  "friction, placement, sensor noise), each under every "
                                  "condition; from the --scenario list (default: all).")]
     = None,
-    seed: Annotated[int, typer.Option(min=0, help="Seed of --randomised.")] = 0,
+    seed: Annotated[int | None, typer.Option(
+        min=0, help="The protocol's seed within its stream (default: 1; 0 with "
+                    "--randomised).")] = None,
+    stream: Annotated[SeedStream, typer.Option(
+        help="The seed stream the slips are drawn from: "
+        "'reported' for results, 'tuning' for choosing parameters (never a reported slip; "
+        "docs/experiments.md).")] = REPORTED,
     plain_walk: Annotated[float | None, typer.Option(
         min=1.0, metavar="SECONDS", help="Each plain-floor walk's length ("
         f"{from_config(TIMING_PARAMS, 'plain_walk_s', 'experiment')}; 20 s with --quick).")]
@@ -104,6 +113,7 @@ def experiment(
         sys.stderr.flush()
 
     bag = bag and bag.value
+    stream = stream.value
     with reported():
         from hexsim.experiment import (
             Protocol,
@@ -146,7 +156,8 @@ def experiment(
             if randomised is not None:
                 done = run_randomised_experiment(
                     config_path, artefact, out, Randomised(
-                        randomised, seed, scenarios, chosen, jobs or os.cpu_count() or 1),
+                        randomised, 0 if seed is None else seed, scenarios, chosen,
+                        jobs or os.cpu_count() or 1, stream=stream),
                     progress=progress)
                 written += done[1].values()
                 write_manifest(out, "experiment", written, creator=f"hexcache {__version__}")
@@ -159,7 +170,8 @@ def experiment(
                 timing = replace(timing, compute=replace(timing.compute, scale=compute_scale))
             protocols = [Protocol(legs=leg_names, trials=trials or (1 if quick else 3),
                                   conditions=chosen, jobs=jobs or os.cpu_count() or 1,
-                                  scenario=world.scenario(name), timing=timing)
+                                  scenario=world.scenario(name), timing=timing,
+                                  stream=stream, seed=1 if seed is None else seed)
                          for name in scenarios]
             for result, files, notes in run_library(config_path, artefact, out, protocols,
                                                     progress=progress, bag_format=bag,
