@@ -134,6 +134,17 @@ def _no_onset(s: Sources, **match: str) -> int:
     return sum(not finite(r["t_onset_s"]) for r in _random_rows(s, **match))
 
 
+def _early(s: Sources, **match: str) -> int:
+    """Randomised runs whose first detection came more than 50 ms before the onset."""
+    return sum(int(r.get("early_detection") or 0) for r in _random_rows(s, **match))
+
+
+def _early_noise(s: Sources) -> str:
+    """The range of sensor-noise scales among the randomised runs detected before onset."""
+    v = [float(r["noise"]) for r in _random_rows(s) if int(r.get("early_detection") or 0)]
+    return f"{min(v):.1f} to {max(v):.1f}" if v else "-"
+
+
 def _still_going(s: Sources, **match: str) -> int:
     return sum(int(r["unrecovered"]) > 0 for r in _random_rows(s, **match))
 

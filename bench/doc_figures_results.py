@@ -37,6 +37,8 @@ from doc_figure_tables import (
     _ablation_row,
     _ablation_table,
     _compute_scale_rows,
+    _early,
+    _early_noise,
     _library_table,
     _library_targets,
     _no_onset,
@@ -160,6 +162,22 @@ def _sig(src: str, c_name: str) -> Callable[[Sources], str]:
     return lambda s: sigma(s, src, c_name)
 
 
+def _random_combo(s: Sources) -> str:
+    """Whether both + PID has the lowest median sigma (each axis) and rms tilt, in words."""
+    c = s[RANDOM]["conditions"]
+
+    def best(key: str) -> bool:
+        return all(c["both+pid"][f"{key}_p50"] <= v[f"{key}_p50"] for v in c.values())
+
+    on_sigma = best("sigma_roll_deg") and best("sigma_pitch_deg")
+    on_rms = best("rms_tilt_deg")
+    words = {(True, True): "best on sigma and on rms tilt", (True, False):
+             "best on sigma, not on rms tilt", (False, True): "best on rms tilt, not on sigma",
+             (False, False): "best on neither sigma nor rms tilt"}[on_sigma, on_rms]
+    return (f"both + PID {words} ({c['both+pid']['rms_tilt_deg_p50']:.2f}° against the PID's "
+            f"{c['pid']['rms_tilt_deg_p50']:.2f}°) ({'yes' if on_sigma and on_rms else 'no'})")
+
+
 FIGURES: dict[str, Callable[[Sources], str]] = {
     # section 1: the plate's full protocol
     "results.plate_design": lambda s: (
@@ -238,6 +256,14 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
         f"{_no_onset(s, condition='both+pid')} under both + PID, "
         f"{_no_onset(s, condition='pid')} under the PID, "
         f"{_no_onset(s, condition='none') or 'none'} without stabilisation"),
+    "results.random_combo": lambda s: _random_combo(s),
+    "results.random_early": lambda s: (
+        f"{_early(s, condition='both')} runs under both, "
+        f"{_early(s, condition='both+pid')} under both + PID"),
+    "results.random_early_noise": _early_noise,
+    "results.random_early_slope": lambda s: (
+        f"{_early(s, condition='both', scenario='slope')} and "
+        f"{_early(s, condition='both+pid', scenario='slope')}"),
     "results.random_going": lambda s: (f"{_still_going(s, condition='both')} runs under both, "
                                        f"{_still_going(s, condition='both+pid')} under both + "
                                        "PID"),
