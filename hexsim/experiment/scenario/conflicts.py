@@ -39,19 +39,23 @@ def _inside(xy: np.ndarray, centre: np.ndarray, half: np.ndarray, margin: float)
 
 
 def _earlier_feet(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
-                  footholds: np.ndarray, start_xy: np.ndarray | None) -> list[np.ndarray]:
-    """Where feet stand before the intended landing: every foot at the start, and every
-    landing up to the intended one's time except the intended landings themselves."""
+                  footholds: np.ndarray,
+                  start_xy: np.ndarray | None) -> list[tuple[str, np.ndarray]]:
+    """Where feet stand before the intended landing, each with what it is: every foot at the
+    start, then every landing up to the intended one's time except the intended landings."""
     legs = gait.robot.model.leg_names
     t_land = gait.landing_time(trial.leg, touchdown)  # type: ignore[arg-type]
     n = min(touchdown, footholds.shape[1] - 1)
-    out = [] if start_xy is None else list(np.asarray(start_xy))
+    out = [] if start_xy is None else [
+        (f"{leg}'s foot stands on the event when the walk starts", np.asarray(xy))
+        for leg, xy in zip(legs, start_xy, strict=True)]
     for j, leg in enumerate(legs):
         for m in range(footholds.shape[1]):
             if gait.landing_time(leg, m) > t_land + 1e-9:
                 break
             if not (j in event.legs and m == n):
-                out.append(footholds[j, m])
+                out.append((f"{leg}'s landing {m} reaches the event before {trial.leg}'s",
+                            footholds[j, m]))
     return out
 
 
@@ -93,7 +97,7 @@ def fit_event(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
                target: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
         lo = np.asarray(centre) - np.asarray(size) / 2
         hi = np.asarray(centre) + np.asarray(size) / 2
-        for p in feet:
+        for _, p in feet:
             if np.all(p >= lo - foot_radius) and np.all(p <= hi + foot_radius):
                 lo, hi = _cut(lo, hi, target, p, foot_radius)
         c, e = (lo + hi) / 2, np.maximum(hi - lo, 1e-6)
@@ -125,20 +129,11 @@ def event_conflicts(event: Event, trial: Trial, touchdown: int, gait: TripodGait
     if not areas or trial.leg is None:
         return None
     legs = gait.robot.model.leg_names
-    t_land = gait.landing_time(trial.leg, touchdown)
     n = min(touchdown, footholds.shape[1] - 1)
     for j in event.legs:
         if not any(_inside(footholds[j, n], c, h, -foot_radius) for c, h in areas):
             return f"{legs[j]}'s foot would not land fully on the event"
-    for j, leg in enumerate(legs):
-        if start_xy is not None and any(_inside(start_xy[j], c, h, foot_radius)
-                                        for c, h in areas):
-            return f"{leg}'s foot stands on the event when the walk starts"
-        for m in range(footholds.shape[1]):
-            if gait.landing_time(leg, m) > t_land + 1e-9:
-                break
-            if j in event.legs and m == n:
-                continue  # the intended landing
-            if any(_inside(footholds[j, m], c, h, foot_radius) for c, h in areas):
-                return f"{leg}'s landing {m} reaches the event before {trial.leg}'s"
+    for why, xy in _earlier_feet(event, trial, touchdown, gait, footholds, start_xy):
+        if any(_inside(xy, c, h, foot_radius) for c, h in areas):
+            return why
     return None
