@@ -28,6 +28,7 @@ from hexrun.decision import Mode as Mode
 from hexrun.detect.constraints import ConstraintsDetector
 from hexrun.detect.detector import Detection, Detector, Sample, combine
 from hexrun.detect.ground import GroundPlane
+from hexrun.detect.motion import motion_of_cycle
 from hexrun.detect.tracker import CycleTracker
 from hexrun.detect.tracking import TrackingDetector
 from hexrun.events import EventLog
@@ -108,7 +109,13 @@ class Stabiliser:
                                   rate_limit=cfg.ground_rate_limit, max_tilt=cfg.ground_tilt_max)
         self._tracking = TrackingDetector(self._tracker) \
             if cfg.track_detection and self.cmap.constraints.mode != "orientation" else None
-        self._constraints = ConstraintsDetector(self.cmap)
+        dt = self._tracker.sample_dt  # a cycle without a pace has no stance duration
+        self._motion = motion_of_cycle(
+            self._tracker.schedule, self.cmap.constraints.centres_in_local,
+            dt * len(cache.cycle_q)) if cfg.motion_relative and dt is not None else None
+        if self._motion is not None:
+            self._tracker.contacts = self._motion.contacts
+        self._constraints = ConstraintsDetector(self.cmap, self._motion)
         self._detectors = self._build_detectors()
         self._lower = np.asarray(cache.model.lower) - _JOINT_SLACK  # plausible readings
         self._upper = np.asarray(cache.model.upper) + _JOINT_SLACK
@@ -192,7 +199,13 @@ class Stabiliser:
             self._tracker.reset()
             if self._tracking is not None:
                 self._tracking.forget()
-        elif self._tracking is not None:
+            if self._motion is not None:
+                self._motion.reset()
+            return
+        if self._motion is not None:
+            tilt = self.ground.about_ground(*s.rp) if s.rp is not None else (0.0, 0.0)
+            self._motion.update(t, s.tips, *tilt)  # type: ignore[arg-type]
+        if self._tracking is not None:
             verdict = self._tracking.observe(t, q, s.tips)  # type: ignore[arg-type]
             s.phase_index = verdict.phase_index
             if verdict.armed:  # back on the cycle: the last recovery is over

@@ -97,6 +97,11 @@ class RuntimeConfig:
     track_arm_samples: int = param(
         "track_arm_samples", "joint samples with the gait's phase found before the tracker "
         "is armed", lo=1, hi=100_000, default=5, **_COUNT)
+    motion_relative: bool = param(
+        "motion_relative", "judge the feet against the motion the supporting feet imply: "
+        "M_constr's cuboids widened, while walking, by the sweep the estimated body twist "
+        "explains (a turn, sideways walking; [method.md](method.md#detection-relative-to-the-"
+        "motion)); false: the paper's fixed cuboids", kind=BOOLEAN, default=True)
     candidate_order: str = param(
         "candidate_order", "the order recovery candidates are tried in (`central`: ranked by "
         "centrality, a deviation; `paper`: Algorithm 2's)", kind=STRING,

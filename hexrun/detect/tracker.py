@@ -15,12 +15,21 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexrun.detect.contacts import HeightContacts
 from hexrun.detect.pairs import PairMonitor
 from hexrun.detect.phase import PhaseEstimator, PhaseState
 from hexrun.detect.schedule import ContactSchedule
 from hexrun.errors import ConfigError
 from hexrun.kernels import use_compiled
 from hexrun.model.kinematics import HexapodModel
+
+SETTLE_SAMPLES = 2
+"""[samples] judged by the heights alone, a foot counts as supporting once it has been low
+among the supporting feet this many joint samples in a row (a landing foot settles)."""
+
+SWING = 0.25
+"""[-] a foot higher than this fraction of the cycle's lift above the support plane swings
+(a tipping robot raises its loaded feet less; another gait's swing raises them more)."""
 
 
 class TrackVerdict(NamedTuple):
@@ -68,6 +77,13 @@ class CycleTracker:
         sample_dt: the time between cycle samples at the gait's pace [s], or None.
         kernels: the pair monitor's path, as the runtime key ``kernels`` ("numpy", the
             reference; "compiled"; "auto"): the same bits either way.
+        contacts: the feet's heights above the support plane (updated by its owner before
+            each :meth:`update`), or None (the cycle's schedule alone). With them, while the
+            phase is not locked, or a foot the schedule has supporting stands more than
+            :data:`SWING` of the cycle's lift above the others and for a cycle period after
+            (another gait walks, whose feet are down elsewhere in its phase), the supporting
+            feet are those the heights say (:data:`SETTLE_SAMPLES`), and the tracker is
+            armed after ``arm_samples`` samples of them.
 
     Attributes:
         schedule: the cycle's contact schedule. phase: the phase estimate.
@@ -76,7 +92,7 @@ class CycleTracker:
     def __init__(self, model: HexapodModel, cycle_q: np.ndarray, *, travel_limit: float,
                  speed_limit: float, rate_samples: int, arm_samples: int,
                  contact_tol: float, sample_dt: float | None = None,
-                 kernels: str = "numpy") -> None:
+                 kernels: str = "numpy", contacts: HeightContacts | None = None) -> None:
         if not (travel_limit > 0 and speed_limit > 0 and rate_samples >= 2
                 and arm_samples >= 1):
             raise ConfigError("runtime.track_*", (travel_limit, speed_limit, rate_samples,
@@ -89,6 +105,16 @@ class CycleTracker:
         self.pairs = PairMonitor(model.n_legs, rate_samples, travel_limit, speed_limit,
                                  compiled=use_compiled(kernels))
         self._none = np.zeros(model.n_legs, dtype=bool)
+        self.contacts = contacts
+        lift = float(np.ptp(self.schedule.cycle_tips[..., 2], axis=0).max()) \
+            if len(cycle_q) else 0.0
+        self.swing_tol = SWING * lift  # [m]
+        period = self.phase.sample_dt * len(cycle_q) if self.phase.sample_dt else 0.0
+        self.off_cycle_hold = float(period)  # [s]
+        self._t_off = -math.inf  # the latest sample that disagreed with the schedule
+        self._low_run = np.zeros(model.n_legs, dtype=np.int64)  # samples low in a row
+        self._settled = np.zeros(model.n_legs, dtype=bool)
+        self._heights_run = 0  # samples with the heights known since the reset
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
         self.rate_samples, self.arm_samples = int(rate_samples), int(arm_samples)
         self.sample_dt = self.phase.sample_dt
@@ -119,6 +145,9 @@ class CycleTracker:
         ``t_start`` [s] (the gait engine may first blend back to it)."""
         self.phase.reset(start, t_start)
         self.pairs.reset()
+        self._low_run[:] = 0
+        self._heights_run = 0
+        self._t_off = -math.inf
 
     def nearest(self, q: np.ndarray, *, everywhere: bool = False,
                 around: int | None = None) -> int:
@@ -134,10 +163,28 @@ class CycleTracker:
         idx = phase.update(t, q)
         judging = phase.locked and t >= phase.t_start
         down = self.schedule.down(idx, tips) if judging else self._none
-        step = self.pairs.update(t, tips, down, self.schedule.cycle_tips[idx], phase.locked)
         armed = phase.armed
+        if self.contacts is not None and t >= phase.t_start:
+            low = self.contacts.low
+            self._low_run += 1
+            self._low_run *= low
+            self._heights_run += 1
+            if not judging or self._off_cycle(t, down):  # another gait, or no phase
+                # the feet low among the supporting ones for SETTLE samples are judged
+                down = np.greater_equal(self._low_run, SETTLE_SAMPLES, out=self._settled)
+                judging = True
+                armed = self._heights_run >= self.arm_samples
+        step = self.pairs.update(t, tips, down, self.schedule.cycle_tips[idx], judging)
         return TrackVerdict(armed and bool(step.legs), step.legs, idx, step.travel,
                             step.speed, armed)
+
+    def _off_cycle(self, t: float, down: np.ndarray) -> bool:
+        """The measured heights deny the cycle's contacts: a foot the schedule has supporting
+        stands more than :attr:`swing_tol` above the others (it swings), at ``t`` [s] or
+        within :attr:`off_cycle_hold` before it."""
+        if (down & (self.contacts.height > self.swing_tol)).any():  # type: ignore[union-attr]
+            self._t_off = t
+        return t - self._t_off < self.off_cycle_hold
 
     def lift_off_index(self, legs: tuple[int, ...] | list[int]) -> int | None:
         """The cycle sample at which the first of ``legs`` lifts off (see

@@ -20,7 +20,7 @@ import numpy as np
 
 from hexrun.config import MODES
 from hexrun.errors import ConfigError
-from hexrun.geometry import rotate_to_local
+from hexrun.geometry import rotate_to_local, rotation_local_body
 from hexrun.model.kinematics import HexapodModel
 from hexrun.model.support import Support, SupportPredictor, concat_supports
 
@@ -301,10 +301,13 @@ class ConstraintMap:
                          None)
 
     def contains_measured(self, q: np.ndarray, roll: float, pitch: float, *,
-                          inner: bool = False, tips_in_body: np.ndarray | None = None) -> bool:
+                          inner: bool = False, tips_in_body: np.ndarray | None = None,
+                          widening: np.ndarray | None = None) -> bool:
         """One configuration (nq,) with a measured orientation [rad]: inside M_constr
         (or M_stable with ``inner``) under the mode? The run-time detector's fast path.
-        ``tips_in_body``: q's foot tips (L, 3) in B [m], if already known.
+        ``tips_in_body``: q's foot tips (L, 3) in B [m], if already known; ``widening``:
+        (L, 2) each leg's cuboid made this much wider along x and y of L, each side [m]
+        (the motion's allowance, :mod:`hexrun.detect.motion`).
 
         Non-finite angles or joints are never inside (NaN compares false throughout).
         """
@@ -321,9 +324,23 @@ class ConstraintMap:
         RT_scaled = np.array(((cp * hx, 0.0, -sp * hz), (sp * sr * hx, cr * hy, cp * sr * hz),
                               (sp * cr * hx, -sr * hy, cp * cr * hz)))
         tips = self.model.tips_single(q) if tips_in_body is None else tips_in_body
+        if widening is not None:
+            return bool(np.all(self.tip_excess(tips, roll, pitch, widening, inner=inner) <= 0))
         u = tips @ RT_scaled
         u -= cs
         return bool(np.abs(u, out=u).max() <= 1.0)
+
+    def tip_excess(self, tips_in_body: np.ndarray, roll: float, pitch: float,
+                   widening: np.ndarray, *, inner: bool = False) -> np.ndarray:
+        """(L, 3) how far each tip (L, 3) in B [m], rotated into L by the measured roll and
+        pitch [rad], is outside its cuboid widened by ``widening`` (L, 2) along x and y [m]
+        (<= 0: inside along that axis)."""
+        c = self.constraints
+        half = c.inner_half if inner else c.outer_half
+        tips_in_local = tips_in_body @ rotation_local_body(roll, pitch).T
+        excess = np.abs(tips_in_local - c.centres_in_local) - half
+        excess[:, :2] -= widening
+        return excess
 
     def in_stable(self, q: np.ndarray) -> np.ndarray:
         """(n,) q in M_stable under the model's predicted orientation."""
