@@ -519,18 +519,27 @@ def bench_stable_tick(artefact: str | Path = DEFAULT_ARTEFACT, *, seconds: float
     paths = ["compiled", "numpy"] if numba_available() else ["numpy"]
     runs = {k: _walk_tick(artefact, seconds, k) for k in paths}
     first = runs[paths[0]]
+    # the same walk judged against the paper's fixed cuboids and the schedule alone: what
+    # detection relative to the motion costs (issue 20: <= 1.2x)
+    fixed = _walk_tick(artefact, seconds, paths[0], motion_relative=False)
+    keys = ("stable_tick_us", "imu_call_us")
     return {**first, "kernels": paths[0],
-            "other_paths": {k: {name: r[name] for name in ("stable_tick_us", "imu_call_us")}
-                            for k, r in runs.items() if k != paths[0]}}
+            "other_paths": {k: {name: r[name] for name in keys}
+                            for k, r in runs.items() if k != paths[0]},
+            "fixed_cuboids": {name: fixed[name] for name in keys},
+            "motion_relative_cost": first["stable_tick_us"]["median"]
+            / fixed["stable_tick_us"]["median"]}
 
 
-def _walk_tick(artefact: str | Path, seconds: float, kernels: str) -> dict[str, Any]:
+def _walk_tick(artefact: str | Path, seconds: float, kernels: str, *,
+               motion_relative: bool = True) -> dict[str, Any]:
     from dataclasses import replace
 
     from hexrun import Stabiliser, load, load_runtime_config
 
     cache = load(artefact)
-    stab = Stabiliser(cache, replace(load_runtime_config(DEFAULT_CONFIG), kernels=kernels))
+    stab = Stabiliser(cache, replace(load_runtime_config(DEFAULT_CONFIG), kernels=kernels,
+                                     motion_relative=motion_relative))
     rng = np.random.default_rng(0)
     n = len(cache.cycle_q)
     joints_us: list[float] = []
@@ -570,6 +579,11 @@ def _print_tick(tick: dict[str, Any]) -> None:
     print(f"IMU call (checks + detection): median {m['median']:.1f} us, p99 {m['p99']:.1f} us, "
           f"max {m['max']:.1f} us; decisions {tick['decisions']} ({tick['kernels']} path; "
           f"joint / IMU {s['median'] / m['median']:.2f}x)")
+    if "fixed_cuboids" in tick:
+        f = tick["fixed_cuboids"]["stable_tick_us"]
+        print(f"  fixed cuboids, schedule alone (motion_relative false): joint call median "
+              f"{f['median']:.1f} us; relative to the motion {tick['motion_relative_cost']:.2f}x"
+              " (target <= 1.2x)")
     for name, r in tick["other_paths"].items():
         js, im = r["stable_tick_us"], r["imu_call_us"]
         print(f"  {name} path: joint call median {js['median']:.1f} us, p99 {js['p99']:.1f} us;"

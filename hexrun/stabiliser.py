@@ -33,6 +33,7 @@ from hexrun.detect.tracker import CycleTracker
 from hexrun.detect.tracking import TrackingDetector
 from hexrun.events import EventLog
 from hexrun.geometry import quaternion_from_roll_pitch
+from hexrun.kernels import use_compiled
 from hexrun.model.constraints import ConstraintMap
 from hexrun.model.support import SupportPredictor
 from hexrun.recovery.attempt import RecoveryAttempts
@@ -112,7 +113,8 @@ class Stabiliser:
         dt = self._tracker.sample_dt  # a cycle without a pace has no stance duration
         self._motion = motion_of_cycle(
             self._tracker.schedule, self.cmap.constraints.centres_in_local,
-            dt * len(cache.cycle_q)) if cfg.motion_relative and dt is not None else None
+            dt * len(cache.cycle_q), compiled=use_compiled(cfg.kernels)) \
+            if cfg.motion_relative and dt is not None else None
         if self._motion is not None:
             self._tracker.contacts = self._motion.contacts
         self._constraints = ConstraintsDetector(self.cmap, self._motion)
@@ -121,6 +123,7 @@ class Stabiliser:
         self._upper = np.asarray(cache.model.upper) + _JOINT_SLACK
         self._ground_support = SupportPredictor(cache.model.n_legs, self.cmap.support.contact_tol)
         self._sensors = SensorState()
+        self._tilt = (0.0, 0.0)  # [rad] B about L at the latest call (the heights' frame)
         self._recovery = RecoveryState()
         self._mode = Mode.WALKING
         self._handlers: dict[Mode, Callable[[float], Decision]] = {
@@ -202,9 +205,8 @@ class Stabiliser:
             if self._motion is not None:
                 self._motion.reset()
             return
-        if self._motion is not None:
-            tilt = self.ground.about_ground(*s.rp) if s.rp is not None else (0.0, 0.0)
-            self._motion.update(t, s.tips, *tilt)  # type: ignore[arg-type]
+        if self._motion is not None:  # with the latest call's tilt about the ground
+            self._motion.update(t, s.tips, *self._tilt)  # type: ignore[arg-type]
         if self._tracking is not None:
             verdict = self._tracking.observe(t, q, s.tips)  # type: ignore[arg-type]
             s.phase_index = verdict.phase_index
@@ -277,7 +279,7 @@ class Stabiliser:
     def _sample(self, t: float) -> Sample:
         """The latest joints with the latest IMU tilt about the ground (B about L)."""
         s = self._sensors
-        roll, pitch = self.ground.about_ground(*s.rp)  # type: ignore[misc]
+        roll, pitch = self._tilt = self.ground.about_ground(*s.rp)  # type: ignore[misc]
         return Sample(t, s.q, s.tips, roll, pitch)  # type: ignore[arg-type]
 
     def _inside(self, sample: Sample) -> bool:

@@ -19,6 +19,7 @@ from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
 from hexrun.detect.contacts import HeightContacts
 from hexrun.detect.motion import MotionEstimate
+from hexrun.kernels import numba_available
 from hexrun.model.robot import Robot
 from hexsim.synthetic.walk_streams import Leg, Slip, course_schedule, walk_stream
 
@@ -157,3 +158,31 @@ def test_the_course_walks_without_a_false_decision(
                          first_gait="tripod"))
     r = feed.result()
     assert (r["episodes"], r["recover"], r["faults"]) == (0, 0, 0), r
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed (the extra fast)")
+def test_the_compiled_step_gives_the_references_bits(default_config: HexstabConfig,
+                                                     robot: Robot) -> None:
+    """The compiled motion step (hexrun.kernels.motion) against the plain-float reference,
+    on noisy turning, ripple and wave walks: the same feet, heights, twist and widening."""
+    centres = np.array(robot.tips_nominal_in_body, dtype=float)
+    reach = np.full((robot.model.n_legs, 2), 0.01)
+    ref = MotionEstimate(centres, reach, 0.75, TOL, 2 * TOL)
+    com = MotionEstimate(centres, reach, 0.75, TOL, 2 * TOL, compiled=True)
+    rng = np.random.default_rng(1)
+    for gait, cmd in (("tripod", Twist(0.05, 0.02, 0.4)), ("wave", Twist(-0.04, 0.03, -0.3)),
+                      ("ripple", Twist(0.08, 0.0, 0.1))):
+        for k, (t, tips, _) in enumerate(_engine_tips(default_config, robot, gait, cmd, 6.0)):
+            noisy = tips + rng.normal(0.0, 0.001, tips.shape)
+            roll, pitch = rng.normal(0.0, 0.005, 2)
+            ref.update(t, noisy, roll, pitch)
+            com.update(t, noisy, roll, pitch)
+            np.testing.assert_array_equal(ref.contacts.down, com.contacts.down)
+            np.testing.assert_array_equal(ref.contacts.low, com.contacts.low)
+            np.testing.assert_array_equal(ref.contacts.height, com.contacts.height)
+            np.testing.assert_array_equal(ref.twist, com.twist)
+            np.testing.assert_array_equal(ref.widening(), com.widening())
+            assert (ref.known, ref.stance_s) == (com.known, com.stance_s), k
+        ref.reset()
+        com.reset()
+        assert not com.known and not com.widening().any()

@@ -100,8 +100,8 @@ class RuntimeConfig:
     motion_relative: bool = param(
         "motion_relative", "judge the feet against the motion the supporting feet imply: "
         "M_constr's cuboids widened, while walking, by the sweep the estimated body twist "
-        "explains (a turn, sideways walking; [method.md](method.md#detection-relative-to-the-"
-        "motion)); false: the paper's fixed cuboids", kind=BOOLEAN, default=True)
+        "explains (a turn, sideways walking; [method.md](method.md#8-detection-relative-to-"
+        "the-motion)); false: the paper's fixed cuboids", kind=BOOLEAN, default=True)
     candidate_order: str = param(
         "candidate_order", "the order recovery candidates are tried in (`central`: ranked by "
         "centrality, a deviation; `paper`: Algorithm 2's)", kind=STRING,

@@ -29,16 +29,24 @@ class ConstraintsDetector:
     def __init__(self, cmap: ConstraintMap, motion: MotionEstimate | None = None) -> None:
         self.cmap = cmap
         self.motion = motion
+        self._version = -1  # the motion's update the cached scales are of
+        self._inverse_half: np.ndarray | None = None
 
     def _widening(self) -> np.ndarray | None:
         m = self.motion
-        return m.widening() if m is not None and m.known else None
+        if m is None or not m.known:
+            return None
+        if m.version != self._version:  # once per fitted joint sample, not per call
+            self._inverse_half = self.cmap.inverse_half_widened(m.widening())
+            self._version = m.version
+        return m.widening()
 
     def check(self, sample: Sample) -> Verdict:
         """Outside M_constr (widened by the motion)?"""
         widening = self._widening()
-        if self.cmap.contains_measured(sample.q, sample.roll, sample.pitch,
-                                       tips_in_body=sample.tips_in_body, widening=widening):
+        if self.cmap.contains_measured(
+                sample.q, sample.roll, sample.pitch, tips_in_body=sample.tips_in_body,
+                inverse_half=self._inverse_half if widening is not None else None):
             return Verdict(False)
         if widening is None:
             tips = self.violation(sample).tips[0]  # the slipped legs, whatever the mode

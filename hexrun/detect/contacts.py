@@ -57,39 +57,49 @@ class HeightContacts:
     def update(self, tips_in_body: np.ndarray, roll: float = 0.0, pitch: float = 0.0
                ) -> np.ndarray:
         """Judge the tips (L, 3) in B [m] of one joint sample, B tilted by ``roll`` and
-        ``pitch`` about the ground [rad]; returns :attr:`down`."""
-        x, y, z = tips_in_body[:, 0], tips_in_body[:, 1], tips_in_body[:, 2]
+        ``pitch`` about the ground [rad]; returns :attr:`down`. (Plain floats: for six feet
+        a few dozen float operations beat the calls of numpy's small-array machinery.)"""
         if not (math.isfinite(roll) and math.isfinite(pitch)):
             roll = pitch = 0.0
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        z_local = -sp * x + cp * sr * y + cp * cr * z  # the tips' heights in L
-        h = z_local - np.partition(z_local, 2)[:3].sum() / 3.0
-        ground = h <= self.on_tol
-        plane = _plane(tips_in_body[ground]) if ground.sum() >= 3 else None
+        tips = tips_in_body.tolist()
+        z_local = [-sp * x + cp * sr * y + cp * cr * z for x, y, z in tips]  # heights in L
+        lowest = sorted(z_local)[:3]
+        ref = (lowest[0] + lowest[1] + lowest[2]) / 3.0
+        ground = [p for p, zl in zip(tips, z_local, strict=True) if zl - ref <= self.on_tol]
+        plane = _plane(ground) if len(ground) >= 3 else None
         if plane is not None:
             a, b, c = plane  # z = a x + b y + c in B
-            h = z - (a * x + b * y + c)
-        if self._fresh:
-            np.less_equal(h, self.on_tol, out=self._down)
-            self._fresh = False
+            h = [z - (a * x + b * y + c) for x, y, z in tips]
         else:
-            keep = self._down & (h < self.off_tol)
-            np.logical_or(keep, h <= self.on_tol, out=self._down)
-        self.height[:] = h
-        np.logical_and(self._down, h <= self.on_tol, out=self._low)
-        return self._down
+            h = [zl - ref for zl in z_local]
+        down, on, off = self._down, self.on_tol, self.off_tol
+        for i, hi in enumerate(h):
+            down[i] = hi <= on or (not self._fresh and down[i] and hi < off)
+            self._low[i] = down[i] and hi <= on
+            self.height[i] = hi
+        self._fresh = False
+        return down
 
 
-def _plane(p: np.ndarray) -> tuple[float, float, float] | None:
-    """The least-squares plane z = a x + b y + c through points (k, 3) [m] (None when they
-    are nearly collinear seen from above)."""
-    centre = p.sum(axis=0) / len(p)
-    d = p - centre
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+def _plane(p: list[list[float]]) -> tuple[float, float, float] | None:
+    """The least-squares plane z = a x + b y + c through points (k of [x, y, z]) [m] (None
+    when they are nearly collinear seen from above)."""
+    n = len(p)
+    mx = sum(q[0] for q in p) / n
+    my = sum(q[1] for q in p) / n
+    mz = sum(q[2] for q in p) / n
+    sxx = syy = sxy = sxz = syz = 0.0
+    for x, y, z in p:
+        dx, dy, dz = x - mx, y - my, z - mz
+        sxx += dx * dx
+        syy += dy * dy
+        sxy += dx * dy
+        sxz += dx * dz
+        syz += dy * dz
     det = sxx * syy - sxy * sxy
     if det <= 1e-3 * max(sxx, syy) ** 2:  # a sliver: the plane's tilt is not known
         return None
-    sxz, syz = float(d[:, 0] @ d[:, 2]), float(d[:, 1] @ d[:, 2])
     a = (sxz * syy - syz * sxy) / det
     b = (syz * sxx - sxz * sxy) / det
-    return a, b, float(centre[2] - a * centre[0] - b * centre[1])
+    return a, b, mz - a * mx - b * my

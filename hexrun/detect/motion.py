@@ -25,6 +25,7 @@ import numpy as np
 
 from hexrun.detect.contacts import HeightContacts
 from hexrun.detect.schedule import ContactSchedule
+from hexrun.kernels.motion import FRESH, KNOWN, N_FLOAT, N_INT, STANCE, T_FIT, VERSION
 
 WINDOW = 0.25
 """[-] the twist is fitted over this fraction of the recorded cycle's stance (a quarter:
@@ -42,6 +43,9 @@ tolerances over the window is left out of the fit (a slipping foot is not the bo
 class MotionEstimate:
     """The body twist from the supporting feet, and the cuboid widening it explains.
 
+    Per-leg state is kept in plain floats: for six legs the per-sample bookkeeping costs
+    less than numpy's calls on such small arrays (docs/method.md section 8).
+
     Args:
         centres_in_body: (L, 3) each leg's cuboid centre [m] (its nominal tip; B and L agree
             in x and y to the cosine of the tilt).
@@ -56,50 +60,58 @@ class MotionEstimate:
         contacts: the supporting feet. twist: (3,) the latest fit (a_x, a_y [m/s], w
             [rad/s]): the supporting tips' motion in B (the body's is its negative).
         stance_s: the stance duration in use [s].
+        known: a twist was fitted since the last reset.
+        version: counts the widening's changes (a cache of it is current while equal).
     """
 
     def __init__(self, centres_in_body: np.ndarray, cycle_reach: np.ndarray, stance_s: float,
-                 on_tol: float, off_tol: float) -> None:
+                 on_tol: float, off_tol: float, *, compiled: bool = False) -> None:
         c = np.asarray(centres_in_body, dtype=float)
-        self.n_legs = len(c)
-        self._centres = np.ascontiguousarray(c[:, :2])  # (L, 2)
-        self._reach = np.asarray(cycle_reach, dtype=float).reshape(self.n_legs, 2)
+        self.n_legs = n = len(c)
+        self._centres = c[:, :2].tolist()
+        self._reach = np.asarray(cycle_reach, dtype=float).reshape(n, 2).tolist()
         self._cycle_stance = float(stance_s)
         self.window = WINDOW * self._cycle_stance
         self._outlier = OUTLIER * float(on_tol)
-        self.contacts = HeightContacts(self.n_legs, on_tol, off_tol)
-        self._t = np.zeros(RING)
-        self._xy = np.zeros((RING, self.n_legs, 2))
-        self._since = np.zeros(self.n_legs)  # [s] when each foot last went down
-        self._low_since = np.zeros(self.n_legs)  # [s] ... became low among the supporting
-        self._lifted = np.zeros(self.n_legs)  # [s] when each foot last lifted off
-        self._held = np.zeros((self.n_legs, 2))  # the widening since the stance before
-        self._current = np.zeros((self.n_legs, 2))  # ... since the latest lift-off
-        self._widening = np.zeros((self.n_legs, 2))
-        self._foothold = np.zeros((self.n_legs, 2))  # [m] each stance's landing offset bound
-        self._travel = np.zeros((self.n_legs, 2))  # [m] ... and its travel since, per axis
-        self._t_fit: float | None = None
+        self.contacts = HeightContacts(n, on_tol, off_tol)
+        self._t = [0.0] * RING
+        self._xy: list[list[list[float]]] = [[] for _ in range(RING)]
+        self._widening = np.zeros((n, 2))
         self.twist = np.zeros(3)
+        self._step = None
+        if compiled:
+            from hexrun.kernels import compiled as kernels
+
+            self._step = kernels()[3].motion_step
+            self._arrays = _KernelState(n, c[:, :2], self._reach)
         self.reset()
+        if compiled:  # compile (or load from numba's cache) now, not on the first sample
+            self.update(0.0, c)
+            self.reset()
 
     def reset(self) -> None:
         """Forget the motion (the robot left its gait: a recovery's path moves the feet)."""
+        n = self.n_legs
         self.contacts.reset()
+        if self._step is not None:
+            self._arrays.reset(self._cycle_stance)
         self._count = 0
-        self._was_down = np.zeros(self.n_legs, dtype=bool)
-        self._was_low = np.zeros(self.n_legs, dtype=bool)
-        self._since[:] = math.inf
-        self._low_since[:] = math.inf
-        self._lifted[:] = math.nan
-        self._held[:] = 0.0
-        self._current[:] = 0.0
+        self._base = 0  # the count of the window's first sample
+        self._was_down = [False] * n
+        self._since = [math.inf] * n  # [s] when each foot last went down
+        self._low_since = [math.inf] * n  # [s] ... became low among the supporting
+        self._held = [[0.0, 0.0] for _ in range(n)]  # [m] the widening of the stance before
+        self._current = [[0.0, 0.0] for _ in range(n)]  # [m] ... since the latest lift-off
+        self._foothold = [[0.0, 0.0] for _ in range(n)]  # [m] each stance's landing bound
+        self._travel = [[0.0, 0.0] for _ in range(n)]  # [m] ... and its travel since
+        self._t_fit: float | None = None
         self._widening[:] = 0.0
-        self._foothold[:] = 0.0
-        self._travel[:] = 0.0
-        self._t_fit = None
+        self._out: list[list[float]] = self._widening.tolist()
         self.twist[:] = 0.0
         self.stance_s = self._cycle_stance
-        self.known = False  # a twist was fitted since the reset
+        self.known = False
+        self.version = getattr(self, "version", 0) + 1  # the widening changed
+        self._base_version = self.version
 
     def widening(self) -> np.ndarray:
         """(L, 2) how much wider along x and y of L each leg's cuboid is, to hold what the
@@ -110,99 +122,137 @@ class MotionEstimate:
                pitch: float = 0.0) -> None:
         """One joint sample's tips (L, 3) in B [m], taken at ``t`` [s], with B's latest tilt
         about the ground [rad]."""
-        down = self.contacts.update(tips_in_body, roll, pitch)
-        low = self.contacts.low
-        self._low_since[low & ~self._was_low] = t
-        self._low_since[~low] = math.inf
-        np.copyto(self._was_low, low)
-        landed = down & ~self._was_down
-        lifted = self._was_down & ~down
-        if landed.any():
-            self._since[landed] = t
-        if lifted.any():
-            self._stances(t, lifted)
-        np.copyto(self._was_down, down)
+        if self._step is not None:
+            self._compiled_update(t, tips_in_body, roll, pitch)
+            return
+        contacts = self.contacts
+        down, low = contacts.update(tips_in_body, roll, pitch).tolist(), contacts.low.tolist()
+        landed = [d and not w for d, w in zip(down, self._was_down, strict=True)]
+        for i in range(self.n_legs):
+            if not low[i]:
+                self._low_since[i] = math.inf
+            elif self._low_since[i] == math.inf:
+                self._low_since[i] = t
+            if landed[i]:
+                self._since[i] = t
+            elif self._was_down[i] and not down[i]:
+                self._lift_off(t, i)
+        self._was_down = down
         slot = self._count % RING
         self._t[slot] = t
-        self._xy[slot] = tips_in_body[:, :2]
+        self._xy[slot] = tips_in_body[:, :2].tolist()
         self._count += 1
         fit = self._fit(t, low, slot)
         if fit is None:
             return
+        ax, ay, w = fit
         self.twist[:] = fit
         self.known = True
-        a, w = fit[:2], fit[2]
-        u = a + w * np.stack((-self._centres[:, 1], self._centres[:, 0]), axis=1)  # (L, 2)
-        speed = np.abs(u)  # (L, 2) [m/s]
-        foothold = speed * (0.5 * self.stance_s)  # where a foot put down now lands
-        if landed.any():
-            self._foothold[landed] = foothold[landed]
-            self._travel[landed] = 0.0
-        if self._t_fit is not None:  # each stance foot's travel along x and y so far
-            self._travel += speed * (t - self._t_fit)
+        half = 0.5 * self.stance_s
+        step = t - self._t_fit if self._t_fit is not None else 0.0
         self._t_fit = t
-        # a stance foot lands up to F from its centre and the body carries it back past it;
-        # a stance longer than the gait's (a gait switch waits for the swings to end)
-        # carries it on beyond F's mirror image: max(F, travel - F)
-        stance = np.maximum(self._foothold, self._travel - self._foothold)
-        reach = np.where(down[:, None], stance, foothold) - self._reach
-        np.maximum(self._current, reach, out=self._current)
-        np.maximum(self._held, self._current, out=self._widening)
+        out = []
+        for i, (cx, cy) in enumerate(self._centres):
+            speed = (abs(ax - w * cy), abs(ay + w * cx))  # the centre's speed along x, y
+            reach, current, held = self._reach[i], self._current[i], self._held[i]
+            foothold, travel = self._foothold[i], self._travel[i]
+            row = []
+            for j in (0, 1):
+                if landed[i]:
+                    foothold[j], travel[j] = speed[j] * half, 0.0
+                travel[j] += speed[j] * step
+                # a stance foot lands up to F from its centre and the body carries it back
+                # past it; a stance longer than the gait's (a gait switch waits for the
+                # swings to end) carries it on beyond F's mirror image: max(F, travel - F);
+                # a swinging foot's next foothold is F
+                bound = max(foothold[j], travel[j] - foothold[j]) if down[i] \
+                    else speed[j] * half
+                current[j] = max(current[j], bound - reach[j])
+                row.append(max(held[j], current[j]))
+            out.append(row)
+        if out != self._out:  # the cached scales of a detector stay valid while equal
+            self._out = out
+            self._widening[:] = out
+            self.version += 1
 
-    def _stances(self, t: float, lifted: np.ndarray) -> None:
-        """Feet ``lifted`` at ``t`` [s]: their stance's length, and their allowance starts
-        over (the stance they leave keeps its own until the next lift-off)."""
-        length = t - self._since[lifted]
-        length = length[np.isfinite(length)]
-        if length.size:
-            self.stance_s = float(min(max(length.max(), 0.5 * self._cycle_stance),
-                                      4.0 * self._cycle_stance))
-        self._held[lifted] = self._current[lifted]
-        self._current[lifted] = 0.0
-        self._lifted[lifted] = t
-        self._since[lifted] = math.inf
+    def _compiled_update(self, t: float, tips_in_body: np.ndarray, roll: float,
+                         pitch: float) -> None:
+        """:meth:`update` by the compiled kernel (:mod:`hexrun.kernels.motion`)."""
+        k, c = self._arrays, self.contacts
+        self._step(  # type: ignore[misc]
+            float(t), np.ascontiguousarray(tips_in_body, dtype=np.float64), float(roll),
+            float(pitch), c.on_tol, c.off_tol, self.window, self._outlier,
+            self._cycle_stance, k.centres, k.reach, k.fs, k.ns, k.ring_t, k.ring_xy, c._down,
+            c._low, c.height, k.was_down, k.since, k.low_since, k.held, k.current,
+            k.foothold, k.travel, self._widening, self.twist, k.landed, k.feet)
+        c._fresh = False
+        self.known = bool(k.ns[KNOWN])
+        self.version = self._base_version + int(k.ns[VERSION])
+        self.stance_s = float(k.fs[STANCE])
 
-    def _fit(self, t: float, low: np.ndarray, slot: int) -> np.ndarray | None:
+    def _lift_off(self, t: float, i: int) -> None:
+        """Foot ``i`` lifted off at ``t`` [s]: its stance's length, and its allowance starts
+        over (the stance it leaves keeps its own until the next lift-off)."""
+        length = t - self._since[i]
+        if math.isfinite(length):
+            self.stance_s = min(max(length, 0.5 * self._cycle_stance),
+                                4.0 * self._cycle_stance)
+        self._held[i] = self._current[i]
+        self._current[i] = [0.0, 0.0]
+        self._since[i] = math.inf
+
+    def _fit(self, t: float, low: list[bool], slot: int) -> tuple[float, float, float] | None:
         """(a_x, a_y, w) over the window from the feet low among the supporting ones
         throughout it (None: no sample a window old yet, or fewer than three such feet)."""
-        n = min(self._count, RING)
-        ages = t - self._t[:n]
-        older = np.flatnonzero(ages >= self.window)
-        if not older.size:
+        # the newest sample at least a window old (the ring holds them in time order)
+        times, newest = self._t, self._count - 1
+        base = max(self._base, newest - RING + 1)
+        while base < newest and t - times[(base + 1) % RING] >= self.window:
+            base += 1
+        self._base = base
+        k = base % RING
+        if base >= newest or t - times[k] < self.window:
             return None
-        k = int(older[np.argmin(ages[older])])  # the newest sample at least a window old
-        feet = np.flatnonzero(low & (self._low_since <= self._t[k]))
+        t0 = times[k]
+        feet = [i for i in range(self.n_legs) if low[i] and self._low_since[i] <= t0]
         if len(feet) < 3:
             return None
-        p0, p1 = self._xy[k, feet], self._xy[slot, feet]
-        keep = np.ones(len(feet), dtype=bool)
+        p0 = [self._xy[k][i] for i in feet]
+        p1 = [self._xy[slot][i] for i in feet]
         while True:
-            a, w, miss = _rigid_fit(p0[keep], p1[keep])
-            if keep.sum() <= 3 or miss.max() <= self._outlier:
+            a, w, miss = _rigid_fit(p0, p1)
+            worst = max(range(len(miss)), key=miss.__getitem__)
+            if len(miss) <= 3 or miss[worst] <= self._outlier:
                 break
-            keep[np.flatnonzero(keep)[int(np.argmax(miss))]] = False
-        dt = float(ages[k])
-        return np.array((a[0] / dt, a[1] / dt, w / dt))
+            del p0[worst], p1[worst]
+        dt = t - t0
+        return a[0] / dt, a[1] / dt, w / dt
 
 
-def _rigid_fit(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """The small planar rigid motion ``p1 - p0 = a + w x p`` (p the midpoints) that fits
-    the points (k, 2) [m] best in least squares: ``a`` (2,) [m], ``w`` [rad], and each
-    point's miss [m]."""
-    p = 0.5 * (p0 + p1)
-    d = p1 - p0
-    pc, dc = p.sum(axis=0) / len(p), d.sum(axis=0) / len(d)
-    pr, dr = p - pc, d - dc
-    den = float((pr * pr).sum())
-    w = float((pr[:, 0] * dr[:, 1] - pr[:, 1] * dr[:, 0]).sum()) / den if den > 0 else 0.0
-    a = dc - w * np.array((-pc[1], pc[0]))
-    pred = a + w * np.stack((-p[:, 1], p[:, 0]), axis=1)
-    miss = np.sqrt(((d - pred) ** 2).sum(axis=1))
-    return a, w, miss
+def _rigid_fit(a0: list[list[float]], a1: list[list[float]]
+               ) -> tuple[tuple[float, float], float, list[float]]:
+    """The small planar rigid motion ``a1 - a0 = a + w x p`` (p the midpoints) that fits
+    the points (k of [x, y]) [m] best in least squares: ``a`` [m], ``w`` [rad], and each
+    point's miss [m] (plain floats: a handful of points)."""
+    n = len(a0)
+    px = [(u[0] + v[0]) / 2 for u, v in zip(a0, a1, strict=True)]
+    py = [(u[1] + v[1]) / 2 for u, v in zip(a0, a1, strict=True)]
+    dx = [v[0] - u[0] for u, v in zip(a0, a1, strict=True)]
+    dy = [v[1] - u[1] for u, v in zip(a0, a1, strict=True)]
+    mpx, mpy, mdx, mdy = sum(px) / n, sum(py) / n, sum(dx) / n, sum(dy) / n
+    num = den = 0.0
+    for k in range(n):
+        rx, ry = px[k] - mpx, py[k] - mpy
+        num += rx * (dy[k] - mdy) - ry * (dx[k] - mdx)
+        den += rx * rx + ry * ry
+    w = num / den if den > 0 else 0.0
+    ax, ay = mdx + w * mpy, mdy - w * mpx
+    miss = [math.hypot(dx[k] - ax + w * py[k], dy[k] - ay - w * px[k]) for k in range(n)]
+    return (ax, ay), w, miss
 
 
 def motion_of_cycle(schedule: ContactSchedule, centres_in_body: np.ndarray,
-                    period_s: float) -> MotionEstimate:
+                    period_s: float, *, compiled: bool = False) -> MotionEstimate:
     """The motion estimate of a robot whose recorded cycle has contact ``schedule`` and
     period ``period_s`` [s], around cuboid centres (L, 3) [m]: the cycle's reach from the
     centres, its longest stance, and its land tolerance (down) and twice that (lifted)."""
@@ -211,4 +261,33 @@ def motion_of_cycle(schedule: ContactSchedule, centres_in_body: np.ndarray,
     reach = off.max(axis=0) if len(off) else np.zeros((len(centres), 2))
     stance = float(schedule.in_contact.mean(axis=0).max()) * float(period_s) \
         if len(schedule.in_contact) else float(period_s)
-    return MotionEstimate(centres, reach, stance, schedule.land_tol, 2.0 * schedule.land_tol)
+    return MotionEstimate(centres, reach, stance, schedule.land_tol, 2.0 * schedule.land_tol,
+                          compiled=compiled)
+
+
+class _KernelState:
+    """The compiled step's state arrays (:func:`hexrun.kernels.motion.motion_step`)."""
+
+    def __init__(self, n: int, centres: np.ndarray, reach: list[list[float]]) -> None:
+        self.centres = np.ascontiguousarray(centres, dtype=np.float64)
+        self.reach = np.ascontiguousarray(reach, dtype=np.float64)
+        self.fs = np.zeros(N_FLOAT)
+        self.ns = np.zeros(N_INT, dtype=np.int64)
+        self.ring_t = np.zeros(RING)
+        self.ring_xy = np.zeros((RING, n, 2))
+        self.was_down = np.zeros(n, dtype=np.bool_)
+        self.since, self.low_since = np.zeros(n), np.zeros(n)
+        self.held, self.current = np.zeros((n, 2)), np.zeros((n, 2))
+        self.foothold, self.travel = np.zeros((n, 2)), np.zeros((n, 2))
+        self.landed = np.zeros(n, dtype=np.bool_)
+        self.feet = np.zeros(n, dtype=np.int64)
+
+    def reset(self, stance_s: float) -> None:
+        self.fs[T_FIT], self.fs[STANCE] = math.nan, stance_s
+        self.ns[:] = 0
+        self.ns[FRESH] = 1
+        self.was_down[:] = False
+        self.since[:] = math.inf
+        self.low_since[:] = math.inf
+        for a in (self.held, self.current, self.foothold, self.travel):
+            a[:] = 0.0

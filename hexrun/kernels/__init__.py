@@ -1,8 +1,9 @@
 """hexrun's compiled kernels (numba, optional), one copy for the robot and the offline build:
 :mod:`hexrun.kernels.stable` (M_stable membership of a state and an edge, which hexcache's
 build grows its forest with) and :mod:`hexrun.kernels.recovery` (the recovery validity rule,
-which the planner checks edges with) and :mod:`hexrun.kernels.pairs` (the tracker's pair
-monitor, each joint sample). Their modules are plain Python and never import numba;
+which the planner checks edges with), :mod:`hexrun.kernels.pairs` (the tracker's pair
+monitor, each joint sample) and :mod:`hexrun.kernels.motion` (the motion estimate, each joint
+sample). Their modules are plain Python and never import numba;
 :func:`compiled` imports numba (the extra ``fast``) and compiles them in place, with numba's
 on-disk cache (``cache=True``): next to the modules in ``__pycache__`` when that folder is
 writable, else in numba's per-user cache (``~/.cache/numba``; ``NUMBA_CACHE_DIR`` overrides
@@ -22,21 +23,22 @@ _JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 _compiled: list[types.ModuleType] = []  # the kernel modules once compiled in place
 
 
-def compiled() -> tuple[types.ModuleType, types.ModuleType, types.ModuleType]:
-    """The modules :mod:`hexrun.kernels.stable`, :mod:`hexrun.kernels.recovery` and
-    :mod:`hexrun.kernels.pairs` with their functions compiled by numba (lazily, on first call
-    of each; from the disk cache when it holds them). Raises ImportError when numba is not
-    installed or does not import."""
-    from hexrun.kernels import pairs, recovery, stable
+def compiled() -> tuple[types.ModuleType, types.ModuleType, types.ModuleType,
+                        types.ModuleType]:
+    """The modules :mod:`hexrun.kernels.stable`, :mod:`hexrun.kernels.recovery`,
+    :mod:`hexrun.kernels.pairs` and :mod:`hexrun.kernels.motion` with their functions
+    compiled by numba (lazily, on first call of each; from the disk cache when it holds
+    them). Raises ImportError when numba is not installed or does not import."""
+    from hexrun.kernels import motion, pairs, recovery, stable
 
     if not _compiled:
         import numba
 
-        for module in (stable, recovery, pairs):
+        for module in (stable, recovery, pairs, motion):
             for name in module.KERNELS:
                 setattr(module, name, numba.njit(**_JIT)(getattr(module, name)))
-        _compiled.extend((stable, recovery, pairs))
-    return stable, recovery, pairs
+        _compiled.extend((stable, recovery, pairs, motion))
+    return stable, recovery, pairs, motion
 
 
 def numba_available() -> bool:

@@ -20,7 +20,7 @@ import numpy as np
 
 from hexrun.config import MODES
 from hexrun.errors import ConfigError
-from hexrun.geometry import rotate_to_local, rotation_local_body
+from hexrun.geometry import rotate_to_local
 from hexrun.model.kinematics import HexapodModel
 from hexrun.model.support import Support, SupportPredictor, concat_supports
 
@@ -302,12 +302,12 @@ class ConstraintMap:
 
     def contains_measured(self, q: np.ndarray, roll: float, pitch: float, *,
                           inner: bool = False, tips_in_body: np.ndarray | None = None,
-                          widening: np.ndarray | None = None) -> bool:
+                          inverse_half: np.ndarray | None = None) -> bool:
         """One configuration (nq,) with a measured orientation [rad]: inside M_constr
         (or M_stable with ``inner``) under the mode? The run-time detector's fast path.
-        ``tips_in_body``: q's foot tips (L, 3) in B [m], if already known; ``widening``:
-        (L, 2) each leg's cuboid made this much wider along x and y of L, each side [m]
-        (the motion's allowance, :mod:`hexrun.detect.motion`).
+        ``tips_in_body``: q's foot tips (L, 3) in B [m], if already known;
+        ``inverse_half``: (L, 3) the inverse half edges of each leg's own cuboid [1/m]
+        (:meth:`inverse_half_widened`: the motion's allowance), instead of the map's.
 
         Non-finite angles or joints are never inside (NaN compares false throughout).
         """
@@ -324,11 +324,23 @@ class ConstraintMap:
         RT_scaled = np.array(((cp * hx, 0.0, -sp * hz), (sp * sr * hx, cr * hy, cp * sr * hz),
                               (sp * cr * hx, -sr * hy, cp * cr * hz)))
         tips = self.model.tips_single(q) if tips_in_body is None else tips_in_body
-        if widening is not None:
-            return bool(np.all(self.tip_excess(tips, roll, pitch, widening, inner=inner) <= 0))
+        if inverse_half is not None:  # per-leg cuboids: the same test, row-wise scales
+            R_T = np.array(((cp, 0.0, -sp), (sp * sr, cr, cp * sr), (sp * cr, -sr, cp * cr)))
+            u = tips @ R_T
+            u -= self.constraints.centres_in_local
+            u *= inverse_half
+            return bool(np.abs(u, out=u).max() <= 1.0)
         u = tips @ RT_scaled
         u -= cs
         return bool(np.abs(u, out=u).max() <= 1.0)
+
+    def inverse_half_widened(self, widening: np.ndarray, *, inner: bool = False) -> np.ndarray:
+        """(L, 3) the inverse half edges [1/m] of each leg's cuboid widened by ``widening``
+        (L, 2) along x and y, each side [m] (for :meth:`contains_measured`)."""
+        hx, hy, hz = (self.constraints.inner_half if inner else self.constraints.outer_half
+                      ).tolist()
+        return np.array([(1.0 / (hx + wx), 1.0 / (hy + wy), 1.0 / hz)
+                         for wx, wy in np.asarray(widening).tolist()])
 
     def tip_excess(self, tips_in_body: np.ndarray, roll: float, pitch: float,
                    widening: np.ndarray, *, inner: bool = False) -> np.ndarray:
@@ -336,9 +348,12 @@ class ConstraintMap:
         pitch [rad], is outside its cuboid widened by ``widening`` (L, 2) along x and y [m]
         (<= 0: inside along that axis)."""
         c = self.constraints
-        half = c.inner_half if inner else c.outer_half
-        tips_in_local = tips_in_body @ rotation_local_body(roll, pitch).T
-        excess = np.abs(tips_in_local - c.centres_in_local) - half
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        R_T = np.array(((cp, 0.0, -sp), (sp * sr, cr, cp * sr), (sp * cr, -sr, cp * cr)))
+        excess = tips_in_body @ R_T  # the tips in L
+        excess -= c.centres_in_local
+        np.abs(excess, out=excess)
+        excess -= c.inner_half if inner else c.outer_half
         excess[:, :2] -= widening
         return excess
 
