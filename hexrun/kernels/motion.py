@@ -77,10 +77,7 @@ def motion_step(t: float, tips: np.ndarray, roll: float, pitch: float, on_tol: f
             plane = True
     fresh = ns[FRESH] != 0
     for i in range(n):
-        if plane:
-            h = tips[i, 2] - (a * tips[i, 0] + b * tips[i, 1] + c)
-        else:
-            h = zl[i] - ref
+        h = tips[i, 2] - (a * tips[i, 0] + b * tips[i, 1] + c) if plane else zl[i] - ref
         down[i] = h <= on_tol or (not fresh and down[i] and h < off_tol)
         low[i] = down[i] and h <= on_tol
         height[i] = h
@@ -172,10 +169,8 @@ def motion_step(t: float, tips: np.ndarray, roll: float, pitch: float, on_tol: f
             if landed[i]:
                 foothold[i, j], travel[i, j] = speed * half, 0.0
             travel[i, j] += speed * step
-            if down[i]:
-                bound = max(foothold[i, j], travel[i, j] - foothold[i, j])
-            else:
-                bound = speed * half
+            bound = max(foothold[i, j], travel[i, j] - foothold[i, j]) if down[i] \
+                else speed * half
             current[i, j] = max(current[i, j], bound - reach[i, j])
             value = max(held[i, j], current[i, j])
             if value != widening[i, j]:
