@@ -1,14 +1,16 @@
 """Do hexrun's default runtime lengths suit a smaller hexapod? The plate slip on generated robots.
 
 Issue 10, section 4: the second-robot test (tests/test_second_robot.py) runs a generated
-hexapod (hexsim.synthetic.robots) whose TOML scales the tracking detector's tip limits and the
-recovery path's tip step to the robot. This script measures why: for two generated robots,
-the test's (links 40 / 70 / 250 mm, stance 200 mm high) and a compact one (tibia 150 mm,
-stance 110 mm), each with hexrun's default ``[runtime]`` lengths (the default PhantomX's:
-``track_travel_mm`` 30, ``track_speed_mm_s`` 250, ``path_tip_step_mm`` 3) and with
-them scaled by foot reach / 270 mm, it runs the plate scenario on every leg (3 trials,
-conditions none and both) and a plain-floor walk, and reports per variant: sigma and peak
-tilt (means over legs), runs with a detection, recoveries, topples, false detections.
+hexapod (hexsim.synthetic.robots) whose TOML leaves the tracking detector's tip limits and the
+recovery path's tip step to hexrun, which derives them from the foot reach. This script
+measures why: for two generated robots, the test's (links 40 / 70 / 250 mm, stance 200 mm
+high) and a compact one (tibia 150 mm, stance 110 mm), each with the default config's
+``[runtime]`` lengths copied (the default PhantomX's: ``track_travel_mm`` 20,
+``track_speed_mm_s`` 250, ``path_tip_step_mm`` 3; "hexrun defaults" in the JSON, the
+defaults before they were derived) and with them derived from its own reach, it runs the
+plate scenario on every leg (3 trials, conditions none and both) and a plain-floor walk, and
+reports per variant: sigma and peak tilt (means over legs), runs with a detection,
+recoveries, topples, false detections.
 
 Run::
 
@@ -27,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import OUT, OutOption, bench_app, machine, write_json
+from _common import CONFIG, OUT, OutOption, bench_app, machine, write_json
 
 from hexcache.build import build_cache
 from hexgait import TripodGait
@@ -92,12 +94,17 @@ app = bench_app(__doc__)
 @app.command()
 def main(out: OutOption = OUT) -> None:
     results: dict[str, Any] = {}
+    default = load_config(CONFIG).runtime  # the lengths of a config copied from the default
+    copied = {"track_travel_mm": default.track_travel * 1e3,
+              "track_speed_mm_s": default.track_speed * 1e3,
+              "path_tip_step_mm": default.path_tip_step * 1e3}
     with tempfile.TemporaryDirectory() as tmp:
         for name, spec in ROBOTS.items():
             for runtime, scaled in (("hexrun defaults", False), ("scaled", True)):
                 label = f"{name}, runtime {runtime}"
                 folder = Path(tmp) / f"{spec.name}_{int(scaled)}"
-                results[label] = measure(replace(spec, scaled_runtime=scaled), folder)
+                extra = {} if scaled else {"runtime": copied}  # else derived from its reach
+                results[label] = measure(replace(spec, extra_toml=extra), folder)
                 c = results[label]["conditions"]
                 print(f"{label}: none sigma {c['none']['sigma_pitch_deg']:.2f}, both sigma "
                       f"{c['both']['sigma_pitch_deg']:.2f} deg pitch; detected "

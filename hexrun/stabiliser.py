@@ -18,7 +18,7 @@ from typing import Concatenate, ParamSpec
 import numpy as np
 
 from hexrun.artefact.cache import StableCache
-from hexrun.artefact.compat import runtime_cloud
+from hexrun.artefact.compat import runtime_cloud, runtime_scaled
 from hexrun.config import RuntimeConfig
 from hexrun.cycle import cycle_sample_dt
 from hexrun.decision import AttemptReport as AttemptReport
@@ -68,7 +68,8 @@ class Stabiliser:
 
     Args:
         cache: the loaded artefact (:func:`hexrun.load`).
-        config: run-time parameters (mode, r, k, list length, budget, speeds, seed, ...).
+        config: run-time parameters (mode, r, k, list length, budget, speeds, seed, ...);
+            the lengths it leaves out (None) are derived from the artefact's foot reach.
         log: event log (default: in memory only).
         constraints: the constraint map of the robot's config (``build_robot(config).cmap``);
             the artefact's constraints must match it (:mod:`hexrun.artefact.compat`). None: only the
@@ -77,13 +78,14 @@ class Stabiliser:
     Raises:
         ConstraintMismatchError: the artefact was built for other constraints (and
             ``config.on_constraint_mismatch`` is "refuse").
-        ArtefactValueError: no point of P is inside the runtime's M_stable.
+        ArtefactValueError: no point of P is inside the runtime's M_stable, or a length is
+            unset and the artefact stores no foot reach.
     """
 
     def __init__(self, cache: StableCache, config: RuntimeConfig | None = None, *,
                  log: EventLog | None = None, constraints: ConstraintMap | None = None) -> None:
         self.cache = cache
-        self.config = cfg = config or RuntimeConfig()
+        self.config = cfg = runtime_scaled(cache, config or RuntimeConfig())
         cloud = runtime_cloud(cache, cfg, constraints)
         self.log = log or EventLog()
         self.cmap, self.points, self.index, self.notes = cloud

@@ -123,7 +123,7 @@ def test_recovery_path_starts_at_c_current_ends_in_m_stable_and_resumes(
     speed = np.abs(np.diff(path, axis=0)) / np.diff(times)[:, None]
     assert speed.max() <= cfg.joint_speed * (1 + 1e-9)
     tips = cache.model.tips_in_body(path)
-    assert np.linalg.norm(np.diff(tips, axis=0), axis=-1).max() <= cfg.path_tip_step + 1e-9
+    assert np.linalg.norm(np.diff(tips, axis=0), axis=-1).max() <= stab.config.path_tip_step + 1e-9
     # the decision carries the attempt's work, as its event logs it
     last = stab.log.last["attempt"]
     assert stab.mode is Mode.EXECUTING and d.attempt is not None

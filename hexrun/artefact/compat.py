@@ -7,6 +7,8 @@ under those constraints; :func:`runtime_cloud` compares the two and refuses a mi
 ``on_constraint_mismatch = "use_artefact"``, which runs with the artefact's constraints in
 the runtime's mode and keeps only the points of P inside that M_stable. Files grown under the
 least-tilted-facet rule (schema 1.0/1.1) are always used that way (docs/runtime.md).
+:func:`runtime_scaled` derives the lengths a runtime config leaves out from the foot reach of
+the robot the artefact was built for.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ import numpy as np
 
 from hexrun.artefact.cache import StableCache
 from hexrun.artefact.schema import REBUILD_HINT
-from hexrun.config import MODES, RuntimeConfig
-from hexrun.errors import ArtefactValueError, ConstraintMismatchError
+from hexrun.config import MODES, RuntimeConfig, scaled_to
+from hexrun.errors import ArtefactValueError, ConfigError, ConstraintMismatchError
 from hexrun.index import KDIndex
 from hexrun.model.constraints import ConstraintMap
 
@@ -100,3 +102,21 @@ def runtime_cloud(cache: StableCache, config: RuntimeConfig,
     left = f"{cache.n_points - len(points)} of the {cache.n_points} points of P are outside " \
            "the runtime's M_stable and are not used"
     return RuntimeCloud(cmap, points, KDIndex.build(points), (*notes, left))
+
+
+def runtime_scaled(cache: StableCache, config: RuntimeConfig) -> RuntimeConfig:
+    """``config`` with the lengths it leaves out derived from the foot reach stored with the
+    artefact (its build config's ``stance.foot_reach``; :func:`hexrun.config.scaled_to`).
+
+    Raises:
+        ArtefactValueError: a length is unset and the artefact stores no valid foot reach.
+    """
+    stance = cache.config.get("stance") if isinstance(cache.config, dict) else None
+    reach = stance.get("foot_reach") if isinstance(stance, dict) else None
+    try:
+        return scaled_to(config, reach)  # type: ignore[arg-type]
+    except ConfigError:
+        raise ArtefactValueError(
+            f"its config stores no foot reach (stance.foot_reach: {reach!r}) to derive the "
+            "unset [runtime] lengths from: set track_travel_mm, track_speed_mm_s and "
+            "path_tip_step_mm", file=str(cache.path)) from None

@@ -35,4 +35,5 @@ from hexrun.config.runtime import RUNTIME_PARAMS as RUNTIME_PARAMS
 from hexrun.config.runtime import RuntimeConfig as RuntimeConfig
 from hexrun.config.runtime import load_runtime_config as load_runtime_config
 from hexrun.config.runtime import runtime_from_dict as runtime_from_dict
+from hexrun.config.runtime import scaled_to as scaled_to
 from hexrun.config.table import check_fields as check_fields

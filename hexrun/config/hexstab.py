@@ -31,7 +31,7 @@ from hexrun.config.param import (
     read_params,
     si_unit,
 )
-from hexrun.config.runtime import MODES, RUNTIME_PARAMS, RuntimeConfig, read_runtime
+from hexrun.config.runtime import MODES, RUNTIME_PARAMS, RuntimeConfig, read_runtime, scaled_to
 from hexrun.config.table import Problems, Table, read_toml, unknown_keys
 from hexrun.errors import ConfigError
 
@@ -373,6 +373,7 @@ def config_from_dict(data: dict[str, Any], base_dir: Path, source: str = "") -> 
             or runtime is None or walk is None):  # unreachable: their problems were raised above
         raise ConfigError("", None, "every table valid")
     world = {name: data[name] for name in WORLD_TABLES if name in data}
+    runtime = scaled_to(runtime, stance.foot_reach)  # the lengths it leaves out: the robot's
     return HexstabConfig(robot=robot, stance=stance, constraints=constraints, gait=gait,
                          build=build, runtime=runtime, walk=walk, source=source, world=world)
 

@@ -4,12 +4,15 @@
 bounds, default and meaning (:func:`~hexrun.config.param.param`); :func:`read_runtime`
 reads it from a TOML table (every key optional, units in the key names),
 :func:`runtime_from_dict` from a dict (the ROS node's parameters) and
-:func:`load_runtime_config` from a file's ``[runtime]`` table alone. How to choose the
-values: docs/runtime.md.
+:func:`load_runtime_config` from a file's ``[runtime]`` table alone. The lengths a table
+leaves out stay None until :func:`scaled_to` derives them from the robot's foot reach (the
+config reader and the stabiliser do, each with the robot it has). How to choose the values:
+docs/runtime.md.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +47,15 @@ _DEG_S = divided("deg/s", "rad/s", math.degrees(1.0))
 _S, _RAD, _RAD_S = si_unit("s"), si_unit("rad"), si_unit("rad/s")
 _COUNT = {"kind": INTEGER, "unit_text": "count"}
 
+# the length defaults, in parts of the robot's foot reach (``stance.foot_reach_mm``): what the
+# noise of a foot's position and a path's resolution scale with (docs/runtime.md)
+TRACK_TRAVEL_PER_REACH = 13.5
+"""``track_travel_mm`` unset: the foot reach / this (0.074 reach)."""
+TRACK_SPEED_PER_REACH = 1.08
+"""``track_speed_mm_s`` unset: the foot reach / this many seconds (0.926 reach/s)."""
+PATH_TIP_STEP_PER_REACH = 90.0
+"""``path_tip_step_mm`` unset: the foot reach / this (0.011 reach)."""
+
 
 @dataclass(frozen=True)
 class RuntimeConfig:
@@ -70,9 +82,10 @@ class RuntimeConfig:
                                "(a hard cap)", _S, lo=0, lo_open=True, hi=60.0, default=0.05)
     joint_speed: float = param("joint_speed_rad_s", "joint speed limit of recovery paths",
                                _RAD_S, lo=0, lo_open=True, default=2.0)
-    path_tip_step: float = param("path_tip_step_mm", "the largest foot motion between two "
-                                 "states of a recovery path", _MM, lo=0, lo_open=True,
-                                 default=0.003)
+    path_tip_step: float | None = param(
+        "path_tip_step_mm", "the largest foot motion between two states of a recovery path",
+        _MM, lo=0, lo_open=True, default=None,
+        default_text=f"foot reach / {PATH_TIP_STEP_PER_REACH:g}")
     joint_timeout: float = param("joint_timeout_s", "joint samples older than this are "
                                  "stale (a fault)", _S, lo=0, lo_open=True, default=0.1)
     imu_timeout: float = param("imu_timeout_s", "IMU samples older than this are stale "
@@ -86,12 +99,15 @@ class RuntimeConfig:
     track_detection: bool = param(
         "track_detection", "also detect a slip by the distances between the supporting feet "
         "(an extension: `hexrun.detect.tracker`)", kind=BOOLEAN, default=True)
-    track_travel: float = param(
+    track_travel: float | None = param(
         "track_travel_mm", "the tracker's limit on a supporting foot's motion against the "
         "other supporting feet (a change of the distance between them)", _MM, lo=0,
-        lo_open=True, default=0.02)
-    track_speed: float = param("track_speed_mm_s", "... or on that change's rate", _MM_S,
-                               lo=0, lo_open=True, default=0.25)
+        lo_open=True, default=None,
+        default_text=f"foot reach / {TRACK_TRAVEL_PER_REACH:g}")
+    track_speed: float | None = param(
+        "track_speed_mm_s", "... or on that change's rate", _MM_S, lo=0, lo_open=True,
+        default=None,
+        default_text=f"foot reach / ({TRACK_SPEED_PER_REACH:g} s)")
     track_rate_samples: int = param("track_rate_samples", "joint samples in the rate fit",
                                     lo=2, hi=1000, default=3, **_COUNT)
     track_arm_samples: int = param(
@@ -157,6 +173,26 @@ class RuntimeConfig:
 
     def __post_init__(self) -> None:
         check_params("runtime", self, RUNTIME_PARAMS)  # a config made in code, as a file's
+
+
+def scaled_to(config: RuntimeConfig, foot_reach: float) -> RuntimeConfig:
+    """``config`` with its unset lengths (None) derived from the robot's ``foot_reach`` [m]
+    (the robot's ``stance.foot_reach``); the values it sets are kept.
+
+    Raises:
+        ConfigError: ``foot_reach`` is not a positive finite length.
+    """
+    unset = {"track_travel": TRACK_TRAVEL_PER_REACH, "track_speed": TRACK_SPEED_PER_REACH,
+             "path_tip_step": PATH_TIP_STEP_PER_REACH}
+    unset = {name: per for name, per in unset.items() if getattr(config, name) is None}
+    if not unset:
+        return config
+    if not (isinstance(foot_reach, int | float) and math.isfinite(foot_reach)
+            and foot_reach > 0):
+        raise ConfigError("stance.foot_reach_mm", foot_reach,
+                          "a length > 0 to derive the [runtime] lengths from")
+    return dataclasses.replace(config, **{name: foot_reach / per
+                                          for name, per in unset.items()})
 
 
 RUNTIME_PARAMS = params_of(RuntimeConfig)

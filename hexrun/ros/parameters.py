@@ -67,7 +67,8 @@ _UNSET_IF_EMPTY = frozenset(p.key for p in NODE_PARAMS
 
 
 def ros_value(value: Any) -> Any:
-    """A default as a ROS parameter holds it (a string for a path that is not given)."""
+    """A default as a ROS parameter holds it (an empty string for a path that is not given,
+    or a ``[runtime]`` length left to the robot: set it as a double)."""
     return "" if value is None else value
 
 
@@ -142,6 +143,8 @@ def parameter_tables() -> dict[str, str]:
         if isinstance(value, float):
             shown = f"{value:.10g}"
             shown += "" if any(c in shown for c in ".en") else ".0"  # a double, as written
+        if value is None:  # a length derived from the robot when not given
+            value, shown = 0.0, "the robot's (docs/config.md)"
         rows.append(f"| `{name}` | {ros_type(value)} | {shown} |")
     return {"node parameters": markdown_table(NODE_PARAMS),
             "runtime parameters": "\n".join(rows)}

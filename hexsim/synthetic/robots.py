@@ -4,8 +4,9 @@
 around a hip circle), its link lengths and masses, how its links, joints and legs are named
 and which way its femur and tibia axes turn (so one generator makes a mirrored-axis robot
 too: :meth:`HexapodSpec.mirrored`). :meth:`HexapodSpec.write` puts ``NAME.urdf`` and
-``NAME.toml`` in a folder; the TOML's stance, constraints, gait, runtime tip limits and
-plate are scaled from the robot's own sizes, and its ``[sim]`` table has generic servo and
+``NAME.toml`` in a folder; the TOML's stance, constraints, gait and plate are scaled from the
+robot's own sizes (its ``[runtime]`` lengths are left to hexrun, which derives them from the
+foot reach), and its ``[sim]`` table has generic servo and
 sensor values (none of the default PhantomX's). Units: metres, kilograms, radians unless a
 name says otherwise.
 """
@@ -16,8 +17,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-
-from hexrun.config import RuntimeConfig
 
 LETTER_LEGS = tuple(f"leg_{c}" for c in "abcdef")
 """Legs named ``leg_a`` .. ``leg_f``, counter-clockwise from above."""
@@ -64,9 +63,6 @@ class HexapodSpec:
         body_height, foot_reach: the nominal stance [m] (``[stance]``).
         ik_seed_deg: the IK guess of a leg whose axis sign is +1 [deg].
         period, step_length, lift_height: the tripod gait [s, m, m].
-        scaled_runtime: give ``[runtime]`` the tracking detector's and the recovery path's
-            tip lengths, hexrun's defaults scaled like the cuboids (False: hexrun's
-            defaults, which are sized for the default PhantomX).
         extra_toml: table -> keys set over the generated TOML's.
     """
 
@@ -99,7 +95,6 @@ class HexapodSpec:
     period: float = 1.2
     step_length: float = 0.04
     lift_height: float = 0.03
-    scaled_runtime: bool = True
     extra_toml: dict[str, dict[str, object]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -244,11 +239,6 @@ class HexapodSpec:
                     "imu_rate_hz": 200.0, "imu_noise_deg": 0.05, "gyro_noise_rad_s": 0.005},
             "scenario.plate": {"friction": 0.05},
         }
-        if self.scaled_runtime:  # hexrun's defaults are sized for the default robot
-            d = RuntimeConfig()
-            tables["runtime"].update({"track_travel_mm": round(d.track_travel * mm * k, 1),
-                                      "track_speed_mm_s": round(d.track_speed * mm * k, 1),
-                                      "path_tip_step_mm": round(d.path_tip_step * mm * k, 2)})
         for name, values in self.extra_toml.items():
             tables.setdefault(name, {}).update(values)
         out = [f"# Generated test hexapod '{self.name}' (hexsim/synthetic/robots.py)."]

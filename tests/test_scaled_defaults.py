@@ -1,0 +1,86 @@
+"""The ``[runtime]`` lengths a config leaves out are derived from the robot's foot reach
+(:func:`hexrun.config.scaled_to`): by the config reader from ``stance.foot_reach_mm``, and by
+the stabiliser from the reach stored with the artefact."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hexrun.artefact.reader import load
+from hexrun.config import RuntimeConfig, config_from_dict, load_config, scaled_to
+from hexrun.config.runtime import (
+    PATH_TIP_STEP_PER_REACH,
+    TRACK_SPEED_PER_REACH,
+    TRACK_TRAVEL_PER_REACH,
+)
+from hexrun.errors import ArtefactValueError, ConfigError
+from hexrun.stabiliser import Stabiliser
+from hexsim.synthetic.robots import HexapodSpec
+
+LENGTHS = {"track_travel": "track_travel_mm", "track_speed": "track_speed_mm_s",
+           "path_tip_step": "path_tip_step_mm"}
+
+
+def _lengths(cfg: RuntimeConfig) -> dict[str, float]:
+    return {name: getattr(cfg, name) for name in LENGTHS}
+
+
+def test_the_default_config_derives_the_values_it_states(
+        default_toml_data: dict[str, Any], config_dir: Path, default_config: Any) -> None:
+    stated = _lengths(default_config.runtime)
+    assert stated == {"track_travel": 0.02, "track_speed": 0.25, "path_tip_step": 0.003}
+    for key in LENGTHS.values():
+        del default_toml_data["runtime"][key]
+    derived = config_from_dict(default_toml_data, config_dir).runtime
+    for name, value in stated.items():
+        assert getattr(derived, name) == pytest.approx(value, rel=1e-12), name
+
+
+def test_a_robot_with_another_reach_gets_lengths_that_scale_with_it(tmp_path: Path) -> None:
+    big, small = HexapodSpec(foot_reach=0.16), HexapodSpec(name="small", tibia=0.15,
+                                                           body_height=0.11, foot_reach=0.12)
+    a = load_config(big.write(tmp_path / "big")).runtime
+    b = load_config(small.write(tmp_path / "small")).runtime
+    assert a.track_travel == pytest.approx(0.16 / TRACK_TRAVEL_PER_REACH)
+    assert a.track_speed == pytest.approx(0.16 / TRACK_SPEED_PER_REACH)
+    assert a.path_tip_step == pytest.approx(0.16 / PATH_TIP_STEP_PER_REACH)
+    for name in LENGTHS:
+        assert getattr(b, name) / getattr(a, name) == pytest.approx(0.12 / 0.16), name
+
+
+def test_a_length_the_toml_sets_is_kept(tmp_path: Path) -> None:
+    spec = HexapodSpec(extra_toml={"runtime": {"track_travel_mm": 7.5}})
+    cfg = load_config(spec.write(tmp_path)).runtime
+    assert cfg.track_travel == 0.0075  # as written, not derived
+    assert cfg.track_speed == pytest.approx(spec.foot_reach / TRACK_SPEED_PER_REACH)
+
+
+def test_a_bad_reach_is_refused() -> None:
+    with pytest.raises(ConfigError, match=r"stance\.foot_reach_mm"):
+        scaled_to(RuntimeConfig(), math.nan)
+    given = RuntimeConfig(track_travel=0.01, track_speed=0.1, path_tip_step=0.002)
+    assert scaled_to(given, math.nan) is given  # nothing to derive: the reach is not asked
+
+
+def test_the_stabiliser_derives_them_from_the_artefact_s_reach(runtime_artefact: Path) -> None:
+    cache = load(runtime_artefact)
+    reach = cache.config["stance"]["foot_reach"]
+    stab = Stabiliser(cache, RuntimeConfig())
+    assert stab.config.track_travel == pytest.approx(reach / TRACK_TRAVEL_PER_REACH)
+    assert stab._tracker.travel_limit == stab.config.track_travel
+    assert stab._tracker.speed_limit == pytest.approx(reach / TRACK_SPEED_PER_REACH)
+    half = dataclasses.replace(
+        cache, config={**cache.config, "stance": {**cache.config["stance"],
+                                                  "foot_reach": reach / 2}})
+    assert Stabiliser(half, RuntimeConfig()).config.path_tip_step == pytest.approx(
+        reach / 2 / PATH_TIP_STEP_PER_REACH)
+    bare = dataclasses.replace(cache, config={})
+    with pytest.raises(ArtefactValueError, match="track_travel_mm"):
+        Stabiliser(bare, RuntimeConfig())
+    kept = RuntimeConfig(track_travel=0.01, track_speed=0.1, path_tip_step=0.002)
+    assert Stabiliser(bare, kept).config.track_travel == 0.01
