@@ -19,10 +19,12 @@ from hexcache.output import (
     removed_on_failure,
     write_manifest,
 )
+from hexrun.config import HexstabConfig
+from hexrun.model.robot import Robot
 from hexsim.control import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.experiment.scenario import KINDS
 from hexsim.experiment.scenario.draws import STREAMS
-from hexsim.experiment.settings import COMPUTE_PARAMS, TIMING_PARAMS
+from hexsim.experiment.settings import COMPUTE_PARAMS, TIMING_PARAMS, World
 from hexsim.io.bag import BAG_FORMATS
 
 Condition = choices("Condition", CONDITIONS)
@@ -39,8 +41,9 @@ SIGNATURE = ("runs.csv", "library.md")
 
 def experiment(
     config_path: ConfigArg,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the CSV, tables and figures.",
-                                      show_default=False)],
+    out: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="Folder for the CSV, tables and figures (required, unless "
+        "--severity alone).", show_default=False)] = None,
     artefact: Annotated[Path | None, typer.Option(
         "--artefact", "--artifact", metavar="FILE", help="Cache artefact (HDF5; either "
         "spelling); needed for the conditions "
@@ -91,6 +94,11 @@ def experiment(
     force: Annotated[bool, typer.Option(
         "--force", help="Write into --out even if it holds another command's results.")]
     = False,
+    severity: Annotated[bool, typer.Option(
+        "--severity", help="First print what each scenario's event does to this robot "
+        "without stabilisation (foot travel, peak tilt; condition none on --legs, default the "
+        "--quick legs, x --trials, default 1, slips of the tuning stream; a few seconds per "
+        "scenario); without --out only that.")] = False,
 ) -> None:
     """Run the paper's slip experiment in MuJoCo: tables 1-5 and figures 8-9 with ours beside."""
     import os
@@ -141,7 +149,14 @@ def experiment(
         chosen = tuple(c.value for c in conditions or ()) or CONDITIONS
         scenarios = tuple(scenario or ()) or (KINDS if randomised is not None else ("plate",))
         _check_options(leg_names, robot.model.leg_names, scenarios, tuple(world.scenarios),
-                       chosen, artefact)
+                       chosen if out is not None else (), artefact)  # --severity alone: none
+        if severity:
+            _print_severity(config, robot, world, scenarios, tuple(legs or ()) or
+                            quick_legs(robot, config.gait), trials or 1, jobs)
+            if out is None:
+                return
+        if out is None:
+            raise typer.BadParameter("missing (or give --severity alone)", param_hint="--out")
         check_output_folder(out, "experiment", WRITES, signature=SIGNATURE, force=force,
                             inputs={"config": config_path, "artefact": artefact,
                                     "URDF": Path(config.robot.urdf_path)})
@@ -185,6 +200,30 @@ def experiment(
             if len(protocols) > 1:
                 written.append(out / "library.md")
             write_manifest(out, "experiment", written, creator=f"hexcache {__version__}")
+
+
+def _print_severity(config: HexstabConfig, robot: Robot, world: World,
+                    scenarios: tuple[str, ...], legs: tuple[str, ...], trials: int,
+                    jobs: int | None) -> None:
+    """``--severity``: the unstabilised event of each scenario on this robot, printed."""
+    import os
+
+    from hexsim.experiment.run.severity import (
+        SEVERITY_STREAM,
+        RobotLimits,
+        measure_severity,
+        severity_lines,
+    )
+
+    runs = f"{len(legs)} leg{'s' if len(legs) > 1 else ''} x {trials} " \
+           f"trial{'s' if trials > 1 else ''}"
+    typer.echo(f"severity without stabilisation (condition none, {runs} of the "
+               f"{SEVERITY_STREAM} stream):")
+    found = measure_severity(config, robot, [world.scenario(n) for n in scenarios], legs,
+                             trials=trials, jobs=jobs or os.cpu_count() or 1,
+                             timing=world.timing)
+    for line in severity_lines(found, RobotLimits.of(config)):
+        typer.echo(f"  {line}")
 
 
 def _check_options(legs: tuple[str, ...], robot_legs: tuple[str, ...],
