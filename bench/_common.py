@@ -2,18 +2,22 @@
 
 Every script is a typer app made by :func:`bench_app` with the common arguments below
 (``CONFIG``, ``ARTEFACT``, ``--out FOLDER``) and writes its JSON through :func:`write_json`.
-A run writes to ``artifacts/bench/`` (ignored by git) unless ``--out`` says otherwise;
+A run on the default config writes to ``artifacts/bench/`` (ignored by git) unless ``--out``
+says otherwise; a run on another config needs ``--out`` (its results are the user's robot's:
+they go where the user says, never into the project's tree by default; :func:`out_rule`).
 ``bench/results/`` holds the reference run's outputs, which docs/measurements.md tabulates.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import platform
 import statistics
 import time
+import typing
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
@@ -35,16 +39,41 @@ ArtefactArg = Annotated[Path, typer.Argument(
     metavar="ARTEFACT", help="The artefact (default artifacts/phantomx_tripod.h5).",
     dir_okay=False, show_default=False)]
 OutOption = Annotated[Path, typer.Option(
-    "--out", help="Folder the JSON is written to (default artifacts/bench/).", file_okay=False,
-    show_default=False)]
+    "--out", help="Folder the JSON is written to (default artifacts/bench/ for the default "
+    "config; needed with another config).", file_okay=False, show_default=False)]
+
+
+def out_rule(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` (a script's command) refusing, in one line, a run on a config other than the
+    default without ``--out`` (a parameter typed :data:`OutOption` left at :data:`OUT`); a
+    command without both a :data:`ConfigArg` and an :data:`OutOption` is returned as is."""
+    hints = typing.get_type_hints(fn, include_extras=True)
+    config = next((n for n, h in hints.items() if h == ConfigArg), None)
+    out = next((n for n, h in hints.items() if h == OutOption), None)
+    if config is None or out is None:
+        return fn
+
+    @functools.wraps(fn)
+    def guarded(*args: Any, **kwargs: Any) -> Any:
+        given = Path(kwargs.get(config, CONFIG)).resolve()
+        if given != CONFIG.resolve() and Path(kwargs.get(out, OUT)).resolve() == OUT:
+            raise typer.BadParameter(
+                f"needed with a config other than the default ({given.name}): the folder "
+                "this run's results go to, e.g. --out " + given.stem + "-bench",
+                param_hint="--out")
+        return fn(*args, **kwargs)
+
+    return guarded
 
 
 class _BenchApp(typer.Typer):
-    """A typer app whose command's help is the app's (the script's docstring)."""
+    """A typer app whose command's help is the app's (the script's docstring), and whose
+    command follows :func:`out_rule`."""
 
     def command(self, *args: Any, **kwargs: Any) -> Any:
         kwargs.setdefault("help", self.info.help)
-        return super().command(*args, **kwargs)
+        register = super().command(*args, **kwargs)
+        return lambda fn: register(out_rule(fn))
 
 
 def bench_app(doc: str | None) -> typer.Typer:

@@ -16,8 +16,10 @@ in, but never on a reported slip:
    whose foot missed the plate has no window), the experiment's headline figure.
 
 Run: ``python bench/pid_tuning.py [CONFIG] [--jobs 2] [--out FOLDER]`` (a few minutes on 2
-cores); writes ``pid_tuning.json`` (into ``artifacts/bench/`` by default). Put the chosen
-gains into the config's ``[baseline]``.
+cores); writes ``pid_tuning.json`` into ``--out`` (``artifacts/bench/`` by default for the
+default config; with your own config ``--out`` is needed: the results are your robot's). Put
+the chosen gains into the config's ``[baseline]`` (docs/experiments.md, "Tuning the PID on
+your robot").
 """
 
 from __future__ import annotations

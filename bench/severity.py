@@ -15,8 +15,9 @@ Run::
     python bench/severity.py [CONFIG]     # every sweep (about 6 min on 2 cores)
     python bench/severity.py --only backlash_deg
 
-It writes ``severity.json`` and ``severity.png`` into ``--out`` (default ``artifacts/bench/``;
-the reference run's are ``bench/results/severity.json`` and ``docs/img/severity.png``).
+It writes ``severity.json`` and ``severity.png`` into ``--out`` (default ``artifacts/bench/``
+for the default config, needed with another; the reference run's are
+``bench/results/severity.json`` and ``docs/img/severity.png``).
 """
 
 from __future__ import annotations
@@ -192,7 +193,8 @@ def main(config_path: ConfigArg = CONFIG,
              metavar="SWEEP", help="A sweep to run (repeatable; default all).")] = None,
          events: Annotated[bool, typer.Option(
              help="Only the other scenarios' sizes (push, hole, ice, slope), merged into the "
-                  "severity.json in --out (else into a copy of the reference run's).")]
+                  "severity.json in --out (else, on the default config, into a copy of the "
+                  "reference run's).")]
          = False,
          out: OutOption = OUT) -> None:
     config = load_config(config_path)
@@ -209,9 +211,10 @@ def main(config_path: ConfigArg = CONFIG,
         import json
 
         path = out / "severity.json"
-        if not path.exists():
-            path = RESULTS / "severity.json"
-        results = json.loads(path.read_text(encoding="utf-8"))
+        if not path.exists() and config_path.resolve() == CONFIG.resolve():
+            path = RESULTS / "severity.json"  # the default robot's reference run
+        results = (json.loads(path.read_text(encoding="utf-8")) if path.exists()
+                   else {"machine": machine()})  # another robot: its own events only
         results["events"] = {}
         for name, (kind, what, values) in EVENTS.items():
             print(name, flush=True)
