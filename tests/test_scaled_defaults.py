@@ -84,3 +84,29 @@ def test_the_stabiliser_derives_them_from_the_artefact_s_reach(runtime_artefact:
         Stabiliser(bare, RuntimeConfig())
     kept = RuntimeConfig(track_travel=0.01, track_speed=0.1, path_tip_step=0.002)
     assert Stabiliser(bare, kept).config.track_travel == 0.01
+
+
+def test_the_push_is_a_change_of_speed_in_units_of_the_robot_s_tipping_speed(
+        tmp_path: Path, default_config: Any) -> None:
+    """impulse = m x PUSH_FROUDE x sqrt(g h): the default robot's derived push is its stated
+    m x 1 m/s to 0.1 %, and a lower robot gets a smaller change of speed."""
+    import numpy as np
+
+    from hexgait import TripodGait
+    from hexrun.model.robot import build_robot
+    from hexsim.experiment import world_from_config
+    from hexsim.experiment.scenario.placement import PUSH_FROUDE, robot_scale
+
+    def scale(config: Any) -> Any:
+        robot = build_robot(config)
+        return robot_scale(robot, TripodGait(robot, config.gait), np.zeros((6, 1, 2)))
+
+    phantom = scale(default_config)
+    assert world_from_config(default_config).scenario("push").impulse == phantom.mass * 1.0
+    assert phantom.push_impulse / phantom.mass == pytest.approx(1.0, rel=1e-3)
+    low = scale(load_config(HexapodSpec(body_height=0.11, tibia=0.15, foot_reach=0.15)
+                            .write(tmp_path)))
+    assert 0.09 < low.com_height < 0.12  # the CoM a little below B's origin, 110 mm up
+    assert low.push_impulse / low.mass == pytest.approx(PUSH_FROUDE * math.sqrt(
+        9.81 * low.com_height))
+    assert low.push_impulse / low.mass < 0.6  # m/s: the same push would tip it further

@@ -23,7 +23,7 @@ from hexsim.experiment.scenario.event import KINDS
 from hexsim.experiment.scenario.placement import (
     HOLE_DEPTH_LIFTS,
     PLATE_LENGTH_STRIDES,
-    PUSH_SPEED,
+    PUSH_FROUDE,
     event_onset,
     place_event,
 )
@@ -163,7 +163,11 @@ def test_events_are_scaled_to_the_robot(measured: Any, default_world: Any) -> No
             assert ev.terrain.hole.depth == pytest.approx(HOLE_DEPTH_LIFTS * s.scale.lift)
         else:
             push = ev.push
-            assert push.force[1] * push.duration == pytest.approx(PUSH_SPEED * s.scale.mass)
+            assert push.force[1] * push.duration == pytest.approx(sc.impulse)  # the config's
+            derived = place_event(replace(sc, impulse=None), Trial(names[0], "none"), gait,
+                                  s.footholds, s.scale).push
+            assert derived.force[1] * derived.duration == pytest.approx(
+                s.scale.mass * PUSH_FROUDE * math.sqrt(9.81 * s.scale.com_height))
             assert push.t_start == pytest.approx(gait.landing_time(names[0], 1)
                                                  + gait.period / 4)
 

@@ -4,12 +4,14 @@ walks the robot once on the scenario's bare ground (no plate, no hole) and recor
 foot lands (:func:`footholds_from_walk`), so the foot meets the event whatever speed the
 simulated robot really walks at. Sizes a scenario leaves unset come from :class:`RobotScale`:
 the measured stride (one landing to the next of a leg), the reach (hip to nominal tip), the
-swing lift and the mass. The rules (docs/experiments.md, "The scenario library") keep the leg's
-previous landing off a plate or hole, leave the foot room to slide outward, and make a hole
-about as deep as the swing is high."""
+swing lift, the mass and the height of the centre of mass. The rules (docs/experiments.md,
+"The scenario library") keep the leg's previous landing off a plate or hole, leave the foot
+room to slide outward, make a hole about as deep as the swing is high and a push a change of
+speed in units of the robot's tipping speed."""
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -31,10 +33,15 @@ HOLE_LENGTH_STRIDES, HOLE_WIDTH_REACHES = 1.2, 0.5
 """A hole's edges: the landing foot drops in, the previous and next landings do not."""
 HOLE_DEPTH_LIFTS = 0.75
 """A hole's depth, in swing lifts (the foot, reaching down, finds no ground)."""
-PUSH_SPEED = 1.0
-"""The push's impulse, as the body's change of lateral speed [m/s] (impulse = mass x this):
-chosen on unstabilised runs so that a push tilts the body about as much as the plate does
-(peak 7.1 deg against 8.2 deg; bench/severity.py --events)."""
+PUSH_FROUDE = 0.554
+"""The push's impulse, as the body's change of lateral speed in units of sqrt(g h), h the
+height of the centre of mass above the feet in the nominal stance (impulse = mass x this x
+sqrt(g h)): a lower robot tilts more under the same change of speed, and sqrt(g h) is the
+speed scale of its tipping over the feet. On the default robot (h 332 mm) 1.0 m/s, chosen on
+unstabilised runs so that a push tilts the body about as much as the plate does (peak 7.1 deg
+against 8.2 deg; bench/severity.py --events)."""
+GRAVITY = 9.81
+"""[m/s^2], as the simulated world's."""
 
 
 class RobotScale(NamedTuple):
@@ -45,6 +52,7 @@ class RobotScale(NamedTuple):
         reach: mean horizontal distance from a hip to its nominal tip [m].
         lift: the gait's swing apex [m]. mass: the robot's mass [kg].
         hips: (L, 2) hip positions in B [m] (x forward, y left).
+        com_height: the centre of mass's height above the nominal feet [m].
         foot_radius: the largest foot sphere's radius [m] (0: not measured).
     """
 
@@ -53,7 +61,13 @@ class RobotScale(NamedTuple):
     lift: float
     mass: float
     hips: np.ndarray
+    com_height: float
     foot_radius: float = 0.0
+
+    @property
+    def push_impulse(self) -> float:
+        """The push's impulse when the scenario leaves it out [N s]: :data:`PUSH_FROUDE`."""
+        return self.mass * PUSH_FROUDE * math.sqrt(GRAVITY * self.com_height)
 
 
 class Push(NamedTuple):
@@ -94,8 +108,10 @@ def robot_scale(robot: Robot, gait: TripodGait, footholds: np.ndarray,
     reach = float(np.mean(np.linalg.norm(tips - hips, axis=1)))
     steps = np.diff(footholds[..., 0], axis=1)  # (L, k-1) along the walk
     stride = float(np.mean(steps)) if steps.size else 2 * gait.config.step_length
+    com = robot.model.com_in_body(robot.q_nominal).reshape(-1)
+    com_height = float(com[2] - np.mean(robot.tips_nominal_in_body[:, 2]))
     return RobotScale(stride, reach, float(gait.config.lift_height),
-                      float(robot.model.total_mass), hips, float(foot_radius))
+                      float(robot.model.total_mass), hips, com_height, float(foot_radius))
 
 
 def footholds_from_walk(times: np.ndarray, tips_xy: np.ndarray, t_land: np.ndarray,
@@ -155,7 +171,7 @@ def place_event(scenario: Scenario, trial: Trial, gait: TripodGait, footholds: n
                      None, t_land)
     # push: mid-stance of the leg's tripod, towards the leg's side, level with B's origin at
     # the leg's hip along the body
-    impulse = scenario.impulse if scenario.impulse is not None else PUSH_SPEED * scale.mass
+    impulse = scenario.impulse if scenario.impulse is not None else scale.push_impulse
     t0 = t_land + gait.period / 4
     force = np.array([0.0, side[i] * impulse / scenario.push_s, 0.0])
     at = np.array([float(scale.hips[i, 0]), 0.0, 0.0])
