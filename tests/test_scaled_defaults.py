@@ -14,6 +14,7 @@ import pytest
 from hexrun.artefact.reader import load
 from hexrun.config import RuntimeConfig, config_from_dict, load_config, scaled_to
 from hexrun.config.runtime import (
+    JOINT_SPEED_PER_VELOCITY_LIMIT,
     PATH_TIP_STEP_PER_REACH,
     TRACK_SPEED_PER_REACH,
     TRACK_TRAVEL_PER_REACH,
@@ -84,6 +85,21 @@ def test_the_stabiliser_derives_them_from_the_artefact_s_reach(runtime_artefact:
         Stabiliser(bare, RuntimeConfig())
     kept = RuntimeConfig(track_travel=0.01, track_speed=0.1, path_tip_step=0.002)
     assert Stabiliser(bare, kept).config.track_travel == 0.01
+
+
+def test_the_joint_speed_is_a_part_of_the_urdf_s_velocity_limit(runtime_artefact: Path,
+                                                                default_config: Any) -> None:
+    cache = load(runtime_artefact)
+    slowest = float(cache.model.velocity_limit.min())
+    assert default_config.runtime.joint_speed == 2.0  # the default config states it
+    assert default_config.runtime.joint_speed == pytest.approx(
+        slowest / JOINT_SPEED_PER_VELOCITY_LIMIT, rel=1e-12)  # ... as derived
+    stab = Stabiliser(cache, RuntimeConfig())
+    assert stab.config.joint_speed == slowest / JOINT_SPEED_PER_VELOCITY_LIMIT
+    assert scaled_to(RuntimeConfig(), 0.2, 6.0).joint_speed == 6.0 / 5.1
+    assert scaled_to(RuntimeConfig(), 0.2).joint_speed is None  # no URDF: left to the robot
+    with pytest.raises(ConfigError, match="velocity limits"):
+        scaled_to(RuntimeConfig(), 0.2, math.inf)  # a URDF without velocity limits
 
 
 def test_the_push_is_a_change_of_speed_in_units_of_the_robot_s_tipping_speed(

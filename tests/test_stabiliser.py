@@ -121,7 +121,7 @@ def test_recovery_path_starts_at_c_current_ends_in_m_stable_and_resumes(
     assert np.all(path >= cache.model.lower) and np.all(path <= cache.model.upper)
     assert times[0] == 0.0 and np.all(np.diff(times) > 0)
     speed = np.abs(np.diff(path, axis=0)) / np.diff(times)[:, None]
-    assert speed.max() <= cfg.joint_speed * (1 + 1e-9)
+    assert speed.max() <= stab.config.joint_speed * (1 + 1e-9)
     tips = cache.model.tips_in_body(path)
     assert np.linalg.norm(np.diff(tips, axis=0), axis=-1).max() <= stab.config.path_tip_step + 1e-9
     # the decision carries the attempt's work, as its event logs it

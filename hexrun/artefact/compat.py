@@ -13,6 +13,7 @@ the robot the artefact was built for.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -106,17 +107,21 @@ def runtime_cloud(cache: StableCache, config: RuntimeConfig,
 
 def runtime_scaled(cache: StableCache, config: RuntimeConfig) -> RuntimeConfig:
     """``config`` with the lengths it leaves out derived from the foot reach stored with the
-    artefact (its build config's ``stance.foot_reach``; :func:`hexrun.config.scaled_to`).
+    artefact (its build config's ``stance.foot_reach``) and the joint speed from the slowest
+    joint's velocity limit in its URDF (:func:`hexrun.config.scaled_to`).
 
     Raises:
-        ArtefactValueError: a length is unset and the artefact stores no valid foot reach.
+        ArtefactValueError: a value is unset and the artefact stores nothing valid to derive
+            it from.
     """
     stance = cache.config.get("stance") if isinstance(cache.config, dict) else None
     reach = stance.get("foot_reach") if isinstance(stance, dict) else None
+    limits = np.asarray(cache.model.velocity_limit, dtype=float)
+    slowest = float(limits.min()) if limits.size else math.nan
     try:
-        return scaled_to(config, reach)  # type: ignore[arg-type]
-    except ConfigError:
+        return scaled_to(config, reach, slowest)  # type: ignore[arg-type]
+    except ConfigError as exc:
         raise ArtefactValueError(
-            f"its config stores no foot reach (stance.foot_reach: {reach!r}) to derive the "
-            "unset [runtime] lengths from: set track_travel_mm, track_speed_mm_s and "
-            "path_tip_step_mm", file=str(cache.path)) from None
+            f"the unset [runtime] values cannot be derived from it ({exc.key}: "
+            f"{exc.value!r}): set track_travel_mm, track_speed_mm_s, path_tip_step_mm and "
+            "joint_speed_rad_s", file=str(cache.path)) from None

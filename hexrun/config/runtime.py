@@ -55,6 +55,9 @@ TRACK_SPEED_PER_REACH = 1.08
 """``track_speed_mm_s`` unset: the foot reach / this many seconds (0.926 reach/s)."""
 PATH_TIP_STEP_PER_REACH = 90.0
 """``path_tip_step_mm`` unset: the foot reach / this (0.011 reach)."""
+JOINT_SPEED_PER_VELOCITY_LIMIT = 5.1
+"""``joint_speed_rad_s`` unset: the slowest joint's URDF velocity limit / this (about a
+fifth of the servos' no-load speed, the headroom to follow a path under load)."""
 
 
 @dataclass(frozen=True)
@@ -80,8 +83,10 @@ class RuntimeConfig:
         "a uniform random subset of its leaves", lo=1, hi=10_000_000, default=256, **_COUNT)
     plan_budget: float = param("plan_budget_s", "wall-time budget of one planning attempt "
                                "(a hard cap)", _S, lo=0, lo_open=True, hi=60.0, default=0.05)
-    joint_speed: float = param("joint_speed_rad_s", "joint speed limit of recovery paths",
-                               _RAD_S, lo=0, lo_open=True, default=2.0)
+    joint_speed: float | None = param(
+        "joint_speed_rad_s", "joint speed limit of recovery paths", _RAD_S, lo=0,
+        lo_open=True, default=None, default_text=f"the slowest joint's URDF velocity limit / "
+        f"{JOINT_SPEED_PER_VELOCITY_LIMIT:g}")
     path_tip_step: float | None = param(
         "path_tip_step_mm", "the largest foot motion between two states of a recovery path",
         _MM, lo=0, lo_open=True, default=None,
@@ -175,24 +180,32 @@ class RuntimeConfig:
         check_params("runtime", self, RUNTIME_PARAMS)  # a config made in code, as a file's
 
 
-def scaled_to(config: RuntimeConfig, foot_reach: float) -> RuntimeConfig:
+def scaled_to(config: RuntimeConfig, foot_reach: float,
+              velocity_limit: float | None = None) -> RuntimeConfig:
     """``config`` with its unset lengths (None) derived from the robot's ``foot_reach`` [m]
-    (the robot's ``stance.foot_reach``); the values it sets are kept.
+    (the robot's ``stance.foot_reach``) and, when ``velocity_limit`` is given (the slowest
+    joint's URDF velocity limit [rad/s]; the config reader has no URDF), its unset joint
+    speed; the values it sets are kept.
 
     Raises:
-        ConfigError: ``foot_reach`` is not a positive finite length.
+        ConfigError: ``foot_reach`` (or a given ``velocity_limit``) is not a positive finite
+            number while a value is to be derived from it.
     """
-    unset = {"track_travel": TRACK_TRAVEL_PER_REACH, "track_speed": TRACK_SPEED_PER_REACH,
-             "path_tip_step": PATH_TIP_STEP_PER_REACH}
-    unset = {name: per for name, per in unset.items() if getattr(config, name) is None}
-    if not unset:
-        return config
-    if not (isinstance(foot_reach, int | float) and math.isfinite(foot_reach)
-            and foot_reach > 0):
-        raise ConfigError("stance.foot_reach_mm", foot_reach,
-                          "a length > 0 to derive the [runtime] lengths from")
-    return dataclasses.replace(config, **{name: foot_reach / per
-                                          for name, per in unset.items()})
+    per_reach = {"track_travel": TRACK_TRAVEL_PER_REACH, "track_speed": TRACK_SPEED_PER_REACH,
+                 "path_tip_step": PATH_TIP_STEP_PER_REACH}
+    derived = {name: _part_of(foot_reach, "stance.foot_reach_mm", name, per)
+               for name, per in per_reach.items() if getattr(config, name) is None}
+    if config.joint_speed is None and velocity_limit is not None:
+        derived["joint_speed"] = _part_of(velocity_limit, "the URDF's joint velocity limits",
+                                          "joint_speed", JOINT_SPEED_PER_VELOCITY_LIMIT)
+    return dataclasses.replace(config, **derived) if derived else config
+
+
+def _part_of(source: Any, key: str, name: str, divisor: float) -> float:
+    """``source / divisor``, ``source`` checked to be a positive finite number."""
+    if not (isinstance(source, int | float) and math.isfinite(source) and source > 0):
+        raise ConfigError(key, source, f"a value > 0 to derive runtime.{name} from")
+    return source / divisor
 
 
 RUNTIME_PARAMS = params_of(RuntimeConfig)

@@ -162,10 +162,12 @@ class RemoteFactory:
     """
 
     def __init__(self, cache_path: Path, config_path: Path, folder: Path) -> None:
-        from hexrun.config import load_runtime_config
+        from hexrun.config import load_config
 
         self.cache_path, self.config_path, self.folder = cache_path, config_path, folder
-        self.base = load_runtime_config(config_path)
+        # resolved as the controller's (lengths it leaves out derived from the stance); the
+        # node derives the same ones from the artefact's stored stance
+        self.base = load_config(config_path).runtime
         self.made: list[RemoteStabiliser] = []
 
     def __call__(self, cache: StableCache, runtime: RuntimeConfig) -> RemoteStabiliser:

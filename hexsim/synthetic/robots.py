@@ -5,10 +5,10 @@ around a hip circle), its link lengths and masses, how its links, joints and leg
 and which way its femur and tibia axes turn (so one generator makes a mirrored-axis robot
 too: :meth:`HexapodSpec.mirrored`). :meth:`HexapodSpec.write` puts ``NAME.urdf`` and
 ``NAME.toml`` in a folder; the TOML's stance, constraints, gait and plate are scaled from the
-robot's own sizes (its ``[runtime]`` lengths are left to hexrun, which derives them from the
-foot reach), and its ``[sim]`` table has generic servo and
-sensor values (none of the default PhantomX's). Units: metres, kilograms, radians unless a
-name says otherwise.
+robot's own sizes (its ``[runtime]`` lengths and joint speed are left to hexrun, which
+derives them from the foot reach and the URDF's velocity limits), and its ``[sim]`` table
+has generic servo and sensor values (none of the default PhantomX's). Units: metres,
+kilograms, radians unless a name says otherwise.
 """
 
 from __future__ import annotations
