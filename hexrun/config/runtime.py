@@ -4,9 +4,10 @@
 bounds, default and meaning (:func:`~hexrun.config.param.param`); :func:`read_runtime`
 reads it from a TOML table (every key optional, units in the key names),
 :func:`runtime_from_dict` from a dict (the ROS node's parameters) and
-:func:`load_runtime_config` from a file's ``[runtime]`` table alone. The lengths a table
-leaves out stay None until :func:`scaled_to` derives them from the robot's foot reach (the
-config reader and the stabiliser do, each with the robot it has). How to choose the values:
+:func:`load_runtime_config` from a file's ``[runtime]`` table alone. The lengths and the
+joint speed a table leaves out stay None until :func:`scaled_to` derives them from the
+robot's foot reach and its URDF's velocity limits (the config reader derives the lengths,
+the stabiliser all of them, each from the robot it has). How to choose the values:
 docs/runtime.md.
 """
 
