@@ -6,11 +6,11 @@ recovery path's tip step to hexrun, which derives them from the foot reach. This
 measures why: for two generated robots, the test's (links 40 / 70 / 250 mm, stance 200 mm
 high) and a compact one (tibia 150 mm, stance 110 mm), each with the default config's
 ``[runtime]`` lengths copied (the default PhantomX's: ``track_travel_mm`` 20,
-``track_speed_mm_s`` 250, ``path_tip_step_mm`` 3; "hexrun defaults" in the JSON, the
-defaults before they were derived) and with them derived from its own reach, it runs the
-plate scenario on every leg (3 trials, conditions none and both) and a plain-floor walk, and
-reports per variant: sigma and peak tilt (means over legs), runs with a detection,
-recoveries, topples, false detections.
+``track_speed_mm_s`` 250, ``path_tip_step_mm`` 3, ``joint_speed_rad_s`` 2; "hexrun
+defaults" in the JSON, the defaults before they were derived) and with them derived from its
+own reach and URDF, it runs the plate scenario on every leg (3 trials, conditions none and
+both) and a plain-floor walk, and reports per variant: sigma and peak tilt (means over
+legs), runs with a detection, recoveries, topples, false detections.
 
 Run::
 
@@ -65,7 +65,7 @@ def measure(spec: HexapodSpec, folder: Path) -> dict[str, Any]:
     result = run_protocol(make_setup(toml, artefact, protocol.scenario, timing), protocol)
     out: dict[str, Any] = {"runtime": {k: v for k, v in config.runtime.__dict__.items()
                                        if k in ("track_travel", "track_speed",
-                                                "path_tip_step")},
+                                                "path_tip_step", "joint_speed")},
                            "wall_s": time.perf_counter() - t0, "conditions": {}}
     for cond in protocol.conditions:
         rows = [r for r in result.slip_rows if r["condition"] == cond]
@@ -97,7 +97,8 @@ def main(out: OutOption = OUT) -> None:
     default = load_config(CONFIG).runtime  # the lengths of a config copied from the default
     copied = {"track_travel_mm": default.track_travel * 1e3,
               "track_speed_mm_s": default.track_speed * 1e3,
-              "path_tip_step_mm": default.path_tip_step * 1e3}
+              "path_tip_step_mm": default.path_tip_step * 1e3,
+              "joint_speed_rad_s": default.joint_speed}
     with tempfile.TemporaryDirectory() as tmp:
         for name, spec in ROBOTS.items():
             for runtime, scaled in (("hexrun defaults", False), ("scaled", True)):
