@@ -33,6 +33,8 @@ from _common import CONFIG, OUT, OutOption, bench_app, machine, write_json
 
 from hexcache.build import build_cache
 from hexgait import TripodGait
+from hexrun.artefact.compat import runtime_scaled
+from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
 from hexsim.experiment import Protocol
@@ -63,9 +65,9 @@ def measure(spec: HexapodSpec, folder: Path) -> dict[str, Any]:
     gait = TripodGait(build_robot(config), config.gait)
     t0 = time.perf_counter()
     result = run_protocol(make_setup(toml, artefact, protocol.scenario, timing), protocol)
-    out: dict[str, Any] = {"runtime": {k: v for k, v in config.runtime.__dict__.items()
-                                       if k in ("track_travel", "track_speed",
-                                                "path_tip_step", "joint_speed")},
+    used = runtime_scaled(load(artefact), config.runtime)  # what the stabiliser runs with
+    out: dict[str, Any] = {"runtime": {k: getattr(used, k) for k in (
+                               "track_travel", "track_speed", "path_tip_step", "joint_speed")},
                            "wall_s": time.perf_counter() - t0, "conditions": {}}
     for cond in protocol.conditions:
         rows = [r for r in result.slip_rows if r["condition"] == cond]
