@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from hexrun.config import RuntimeConfig, load_runtime_config
+from hexrun.config import RuntimeConfig, load_runtime_config, scaled_to
 from hexrun.errors import ConfigError
 
 
@@ -53,7 +53,16 @@ def test_good_values_are_converted(tmp_path: Path, body: str, field: str, expect
 
 
 def test_the_default_config_states_the_defaults(default_toml_path: Path) -> None:
-    assert load_runtime_config(default_toml_path) == RuntimeConfig()
+    """Every default, and for the lengths and speed derived from the robot the values the
+    derivation gives the default robot (its reach and its slowest joint's URDF limit)."""
+    from hexrun.config import load_config
+    from hexrun.model.robot import build_robot
+
+    stated = load_runtime_config(default_toml_path)
+    config = load_config(default_toml_path)
+    limit = min(build_robot(config).model.velocity_limit)
+    derived = scaled_to(RuntimeConfig(), config.stance.foot_reach, limit)
+    assert stated == derived
 
 
 @pytest.mark.parametrize("change", [{"plan_budget": -1.0}, {"radius": 0.0}, {"k": 0},
