@@ -205,7 +205,7 @@ class GaitExecutor:
         self._t_last = t
         done, self._report_done = self._report_done, False
         if self.mode is ExecutorMode.WALK:
-            self._last = self.gait.q(self._phase_at(t), self._last)
+            self._last = self._walk_q(t)
         elif self.mode is ExecutorMode.PATH:
             assert self._path is not None and self._times is not None
             s = t - self._t_path
@@ -245,10 +245,29 @@ class GaitExecutor:
     def _start_blend(self, phase: float, t: float) -> None:
         self._offset = np.zeros_like(self._offset)
         self._blend_from = self._last.copy()
-        self._blend_to = self.gait.q(phase, self._last)
+        self._blend_to = self._resume_q(phase)
         self._phase0 = phase
         self._t_blend = float(t)
         self.mode = ExecutorMode.BLEND
+
+    # ------------------------------------------------------------------ the walk
+    @property
+    def first_command(self) -> np.ndarray:
+        """(nq,) [rad] the command before the first tick: where the walk starts."""
+        return self._last.copy()
+
+    def walk_tips_in_body(self) -> np.ndarray:
+        """(L, 3) [m] the walk's foot-tip targets in B at the last command (what the
+        levelling PID poses)."""
+        return self.gait.tips_in_body(self.phase)
+
+    def _walk_q(self, t: float) -> np.ndarray:
+        """The walk's joints at tick ``t`` [s] (mode walk)."""
+        return self.gait.q(self._phase_at(t), self._last)
+
+    def _resume_q(self, phase: float) -> np.ndarray:
+        """The joints the blend of a ``resume`` at ``phase`` ends on."""
+        return self.gait.q(phase, self._last)
 
     # ------------------------------------------------------------------ the phase clock
     def _phase_at(self, t: float) -> float:

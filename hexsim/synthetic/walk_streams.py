@@ -99,23 +99,32 @@ def course_schedule(envelope: Envelope, gait: GaitConfig, gaits: tuple[str, ...]
     """A course: straight, turns both ways while walking, a stop, turns on the spot both
     ways, sideways both ways, backwards, 1.5 x speed, speed changes and a stop, the gait
     switched (in ``gaits``' order) while walking, every 12 s; ``repeats`` times."""
-    v = 2.0 * gait.step_length / gait.period
-    e = envelope
-    parts = [(6.0, Twist(v, 0, 0)), (6.0, Twist(0.6 * v, 0, 0.5 * e.yaw_rate)),
-             (6.0, Twist(0.6 * v, 0, -0.5 * e.yaw_rate)), (3.0, Twist()),
-             (6.0, Twist(0, 0, e.yaw_rate)), (6.0, Twist(0, 0, -e.yaw_rate)),
-             (5.0, Twist(0, e.sideways, 0)), (5.0, Twist(0, -e.sideways, 0)),
-             (6.0, Twist(-0.8 * e.backward, 0, 0)), (6.0, Twist(e.forward, 0, 0)),
-             (4.0, Twist(0.5 * v, 0, 0)), (4.0, Twist(e.forward * 0.8, 0.3 * e.sideways, 0)),
-             (3.0, Twist())]
     legs, t = [], 0.0
     for _ in range(repeats):
-        for seconds, cmd in parts:
+        for seconds, cmd in _course_parts(envelope, gait):
             legs.append(Leg(t, cmd))
             t += seconds
     for k, ts in enumerate(np.arange(9.0, t, 12.0), start=1):  # the switches, while walking
         legs.append(Leg(float(ts), _command_at(legs, float(ts)), gaits[k % len(gaits)]))
     return tuple(sorted(legs, key=lambda leg: leg.t))
+
+
+def course_seconds(envelope: Envelope, gait: GaitConfig, repeats: int = 1) -> float:
+    """How long :func:`course_schedule` lasts [s] (its last target, a stop, held to the end)."""
+    return repeats * sum(seconds for seconds, _ in _course_parts(envelope, gait))
+
+
+def _course_parts(envelope: Envelope, gait: GaitConfig) -> list[tuple[float, Twist]]:
+    """The course's targets, each with how long it is held [s]."""
+    v = 2.0 * gait.step_length / gait.period
+    e = envelope
+    return [(6.0, Twist(v, 0, 0)), (6.0, Twist(0.6 * v, 0, 0.5 * e.yaw_rate)),
+            (6.0, Twist(0.6 * v, 0, -0.5 * e.yaw_rate)), (3.0, Twist()),
+            (6.0, Twist(0, 0, e.yaw_rate)), (6.0, Twist(0, 0, -e.yaw_rate)),
+            (5.0, Twist(0, e.sideways, 0)), (5.0, Twist(0, -e.sideways, 0)),
+            (6.0, Twist(-0.8 * e.backward, 0, 0)), (6.0, Twist(e.forward, 0, 0)),
+            (4.0, Twist(0.5 * v, 0, 0)), (4.0, Twist(e.forward * 0.8, 0.3 * e.sideways, 0)),
+            (3.0, Twist())]
 
 
 def _command_at(legs: list[Leg], t: float) -> Twist:

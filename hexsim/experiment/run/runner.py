@@ -37,6 +37,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -47,9 +48,12 @@ from hexrun.config import HexstabConfig, RuntimeConfig
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
+from hexsim.control.course_executor import CourseExecutor
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
 from hexsim.experiment.scenario.conflicts import event_conflicts, fit_event
+from hexsim.experiment.scenario.course import Course, CoursePlan, build_course, planar_fit
+from hexsim.experiment.scenario.course_draws import course_event, course_event_problem
 from hexsim.experiment.scenario.event import Scenario, Timing
 from hexsim.experiment.scenario.placement import (
     Event,
@@ -86,6 +90,8 @@ class Setup:
         footholds: (L, k, 2) measured footholds on the scenario's bare ground [m, world],
             or None. scale: the robot's sizes (with the footholds). start_xy: (L, 2) where
             the feet stand when the walk starts [m, world] (with the footholds).
+        course: the course walked (``--scenario course``; :meth:`with_course`), or None: the
+            recorded cycle, straight ahead.
     """
 
     config: HexstabConfig
@@ -100,6 +106,7 @@ class Setup:
     footholds: np.ndarray | None = None
     scale: RobotScale | None = None
     start_xy: np.ndarray | None = None
+    course: Course | None = None
 
     def __post_init__(self) -> None:
         """Refuse a cache built for another robot (its joint names) or another gait: the
@@ -133,6 +140,18 @@ class Setup:
         return replace(self, footholds=footholds, start_xy=start,
                        scale=robot_scale(self.robot, self.gait, footholds, radius))
 
+    def with_course(self, seconds: float) -> Setup:
+        """This setup walking the course (repeated to at least ``seconds`` [s]) with the gait
+        engine, its world mapped onto the simulator's by the standing feet of both."""
+        course = build_course(self.config, self.robot, seconds)
+        engine = course.engine()
+        sim = self.build_sim()
+        sim.reset(engine.q())
+        world = planar_fit(engine.tips_in_world()[:, :2], sim.tips_in_world()[:, :2])
+        kinematic = replace(self, course=replace(course, world=world, _plans={}))
+        return replace(self, course=replace(course, world=world, _plans={},
+                                            measure=partial(measured_plan, kinematic)))
+
     @property
     def gait(self) -> TripodGait:
         """The config's tripod gait."""
@@ -163,6 +182,8 @@ class Setup:
         if self.footholds is None or self.scale is None:
             raise ValueError("Setup.footholds is needed for runs with an event "
                              "(Setup.with_footholds)")
+        if self.course is not None:
+            return course_event(self.scenario, trial, self.course, self.scale)
         n = self.scenario.touchdown if trial.touchdown is None else trial.touchdown
         return fit_event(place_event(self.scenario, trial, self.gait, self.footholds,
                                      self.scale), trial, n, self.gait, self.footholds,
@@ -176,6 +197,8 @@ class Setup:
             return None
         n = self.scenario.touchdown if trial.touchdown is None else trial.touchdown
         assert self.footholds is not None and self.scale is not None
+        if self.course is not None:
+            return course_event_problem(self.scenario, trial, self.course, self.scale)
         return event_conflicts(self.event_for(trial), trial, n, self.gait, self.footholds,
                                self.scale.foot_radius, self.start_xy)
 
@@ -210,6 +233,9 @@ class Episode:
             ``trial.record_frames``.
         streams: with ``record_streams``: the samples and path-done reports the controller
             got, in order (:func:`hexsim.io.bag.write_run_bag`).
+        leg_on_plate: (n_ticks,) the trial leg's foot touches a plate (MuJoCo's contacts).
+        tick_course: (n_ticks, 2) a course run's course time [s] and the index of the gait
+            walked (in ``[walk] gaits``) per tick; (0, 2) otherwise.
     """
 
     trial: Trial
@@ -234,6 +260,8 @@ class Episode:
     wall_s: float = 0.0
     frames: np.ndarray | None = None
     streams: list[Any] | None = None
+    leg_on_plate: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    tick_course: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 def _sensors(setup: Setup, trial: Trial) -> SensorConfig:
@@ -241,6 +269,16 @@ def _sensors(setup: Setup, trial: Trial) -> SensorConfig:
     c, k = setup.sensors, trial.noise
     return replace(c, seed=trial.seed, joint_noise=c.joint_noise * k,
                    imu_noise=c.imu_noise * k, gyro_noise=c.gyro_noise * k)
+
+
+def _executor(setup: Setup, trial: Trial, t_walk: float) -> GaitExecutor:
+    """The run's executor: the recorded cycle from phase 0, or on a course the gait engine
+    walking it (a slip run from its ``course_from_s``, a plain walk from the start)."""
+    if setup.course is None:
+        return GaitExecutor(setup.gait, setup.executor, phase=0.0, t0=t_walk)
+    c = setup.course
+    schedule = c.schedule if trial.course_from_s is None else c.from_time(trial.course_from_s)
+    return CourseExecutor(c.engine(), schedule, setup.gait, setup.executor, t0=t_walk)
 
 
 def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
@@ -264,10 +302,11 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     """
     wall0 = time.perf_counter()
     tm = setup.timing
-    gait = setup.gait
     event = setup.event_for(trial)
     sim = setup.build_sim(event.terrain)
-    q_stand = gait.q(0.0)
+    t_walk = tm.stand_s
+    executor = _executor(setup, trial, t_walk)
+    q_stand = executor.first_command
     sim.reset(q_stand)
     streams = SensorStreams(sim, _sensors(setup, trial), record_truth=True)
     loop = Controller(setup.robot, setup.cache, setup.config.runtime, trial.condition,
@@ -275,15 +314,16 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
                       q_stand=q_stand, **({} if make_stabiliser is None else
                                           {"make_stabiliser": make_stabiliser}))
     leg = None if trial.leg is None else setup.robot.model.leg_names.index(trial.leg)
-    t_walk = tm.stand_s
     t_expected = t_walk + event.t_expected
     ep = Episode(trial, event, t_walk, t_expected)
     t_end = t_walk + (tm.plain_walk_s if duration_s is None else duration_s) \
         if trial.leg is None else t_expected + tm.window_s + tm.tail_s
     t_cap = t_end + (0.0 if trial.leg is None else tm.max_recovery_s)
-    executor = GaitExecutor(gait, setup.executor, phase=0.0, t0=t_walk)
     loop.executor = executor
     ticks: list[tuple[float, int, float]] = []
+    course_ticks: list[tuple[float, int]] = []  # course runs: course time [s], gait index
+    gaits = setup.config.walk.gaits
+    own_plate: list[bool] = []
     tips: list[np.ndarray] = []
     on_event: list[bool] = []
     frames: list[np.ndarray] = []
@@ -309,7 +349,7 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
             loop.apply_due(t, walking=True)
             cmd, done = executor.command(t)
             if loop.pid is not None and executor.mode is ExecutorMode.WALK:
-                cmd = loop.pid.q(gait.tips_in_body(executor.phase), loop.last_cmd, cmd)
+                cmd = loop.pid.q(executor.walk_tips_in_body(), loop.last_cmd, cmd)
             if done:
                 loop.path_done(t)
                 if record_streams:
@@ -322,12 +362,16 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
                 sim.set_base_force(push.force if on else np.zeros(3), push.at_in_body)
                 pushing = on
         ticks.append((t, MODE_CODES[executor.mode], executor.phase))
+        if isinstance(executor, CourseExecutor):
+            course_ticks.append((executor.course_t, gaits.index(executor.gait_name)))
         if leg is None:
             tips.append(sim.tips_in_world()[:, :2])
         else:
             tip = sim.tips_in_world()[leg]
             tips.append(tip[:2])
-            plate = bool(np.any(sim.foot_contacts().plate[list(event.legs)]))
+            contacts = sim.foot_contacts().plate
+            plate = bool(np.any(contacts[list(event.legs)]))
+            own_plate.append(bool(contacts[leg]))
             in_hole = hole is not None and bool(hole.contains(tip[:2]))
             on_event.append(plate or (in_hole and tip[2] < surface))
             if math.isnan(ep.t_onset) and event_onset(
@@ -350,6 +394,8 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     ep.tick_phase = np.array([x[2] for x in ticks])
     ep.tips_xy = np.array(tips)
     ep.on_event = np.array(on_event, dtype=bool)
+    ep.leg_on_plate = np.array(own_plate, dtype=bool)
+    ep.tick_course = np.array(course_ticks, dtype=float).reshape(-1, 2)
     ep.events = loop.events()
     ep.recoveries = loop.recoveries
     ep.monitor_t = loop.monitor_t
@@ -361,6 +407,20 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     loop.close()
     ep.wall_s = time.perf_counter() - wall0
     return ep
+
+
+def measured_plan(setup: Setup, plan: CoursePlan, seconds: float) -> CoursePlan:
+    """``plan`` (a kinematic run of the course from its ``t0``) with the footholds and the
+    standing feet where the simulated robot puts them: one walk of condition ``none`` (seed
+    0) on the scenario's bare ground from ``t0``, each foothold the foot's position 0.1 s
+    after its landing time (:func:`footholds_from_walk`; a landing past the walk: nan)."""
+    ep = run_episode(setup, Trial(None, "none", seed=0, course_from_s=plan.t0),
+                     duration_s=seconds + 0.2)
+    start = ep.tips_xy[min(int(np.searchsorted(ep.tick_t, ep.t_walk)), len(ep.tick_t) - 1)]
+    t_land = ep.t_walk + np.where(np.isfinite(plan.times), plan.times, 0.0)
+    footholds = footholds_from_walk(ep.tick_t, ep.tips_xy, t_land)
+    footholds[~np.isfinite(plan.times)] = np.nan
+    return plan._replace(footholds=footholds, start_xy=np.asarray(start))
 
 
 def measure_footholds(setup: Setup, landings: int | None = None) -> np.ndarray:

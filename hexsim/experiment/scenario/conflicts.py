@@ -39,10 +39,11 @@ def _inside(xy: np.ndarray, centre: np.ndarray, half: np.ndarray, margin: float)
 
 
 def _earlier_feet(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
-                  footholds: np.ndarray,
-                  start_xy: np.ndarray | None) -> list[tuple[str, np.ndarray]]:
+                  footholds: np.ndarray, start_xy: np.ndarray | None,
+                  intended: dict[int, int] | None = None) -> list[tuple[str, np.ndarray]]:
     """Where feet stand before the intended landing, each with what it is: every foot at the
-    start, then every landing up to the intended one's time except the intended landings."""
+    start, then every landing up to the intended one's time except the intended landings
+    (``intended``: event leg -> its landing, default every event leg's ``touchdown``)."""
     legs = gait.robot.model.leg_names
     t_land = gait.landing_time(trial.leg, touchdown)  # type: ignore[arg-type]
     n = min(touchdown, footholds.shape[1] - 1)
@@ -53,10 +54,15 @@ def _earlier_feet(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
         for m in range(footholds.shape[1]):
             if gait.landing_time(leg, m) > t_land + 1e-9:
                 break
-            if not (j in event.legs and m == n):
+            if not (j in event.legs and m == _landing(intended, j, n)):
                 out.append((f"{leg}'s landing {m} reaches the event before {trial.leg}'s",
                             footholds[j, m]))
     return out
+
+
+def _landing(intended: dict[int, int] | None, leg: int, n: int) -> int:
+    """The intended landing of event leg ``leg`` (``n`` unless ``intended`` says)."""
+    return n if intended is None else intended.get(leg, n)
 
 
 def _cut(lo: np.ndarray, hi: np.ndarray, target: np.ndarray, p: np.ndarray,
@@ -81,17 +87,21 @@ def _cut(lo: np.ndarray, hi: np.ndarray, target: np.ndarray, p: np.ndarray,
 
 def fit_event(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
               footholds: np.ndarray, foot_radius: float,
-              start_xy: np.ndarray | None = None) -> Event:
+              start_xy: np.ndarray | None = None,
+              intended: dict[int, int] | None = None) -> Event:
     """``event`` with each plate, patch or hole cut back, one side at a time, until no foot
     that stands or lands before the intended landing overlaps it, each keeping its own
     intended foothold (the sizes the scenario derives are an upper bound; a neighbour's
-    track can make them smaller on this robot). A push is returned as it is."""
+    track can make them smaller on this robot). A push is returned as it is. ``gait`` is
+    anything with the robot and ``landing_time(leg, n)`` (the course's
+    :class:`~hexsim.experiment.scenario.course.CoursePlan` too); ``intended`` maps an event
+    leg to its intended landing when they differ (default ``touchdown`` for each)."""
     t = event.terrain
     if trial.leg is None or (not t.plates and t.hole is None):
         return event
-    feet = _earlier_feet(event, trial, touchdown, gait, footholds, start_xy)
+    feet = _earlier_feet(event, trial, touchdown, gait, footholds, start_xy, intended)
     n = min(touchdown, footholds.shape[1] - 1)
-    targets = [footholds[j, n] for j in event.legs]
+    targets = [footholds[j, _landing(intended, j, n)] for j in event.legs]
 
     def fitted(centre: tuple[float, float], size: tuple[float, float],
                target: np.ndarray) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -116,7 +126,8 @@ def fit_event(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
 
 def event_conflicts(event: Event, trial: Trial, touchdown: int, gait: TripodGait,
                     footholds: np.ndarray, foot_radius: float,
-                    start_xy: np.ndarray | None = None) -> str | None:
+                    start_xy: np.ndarray | None = None,
+                    intended: dict[int, int] | None = None) -> str | None:
     """Why ``trial``'s ``event`` (placed at landing ``touchdown`` of the trial's leg) is not
     a clean test, or None.
 
@@ -124,6 +135,7 @@ def event_conflicts(event: Event, trial: Trial, touchdown: int, gait: TripodGait
         footholds: (L, k, 2) measured plain-floor footholds [m, world].
         foot_radius: the feet's sphere radius [m].
         start_xy: (L, 2) where the feet stand when the walk starts [m, world], if known.
+        intended: event leg -> its intended landing (default: ``touchdown`` for each).
     """
     areas = _areas(event)
     if not areas or trial.leg is None:
@@ -131,9 +143,11 @@ def event_conflicts(event: Event, trial: Trial, touchdown: int, gait: TripodGait
     legs = gait.robot.model.leg_names
     n = min(touchdown, footholds.shape[1] - 1)
     for j in event.legs:
-        if not any(_inside(footholds[j, n], c, h, -foot_radius) for c, h in areas):
+        if not any(_inside(footholds[j, _landing(intended, j, n)], c, h, -foot_radius)
+                   for c, h in areas):
             return f"{legs[j]}'s foot would not land fully on the event"
-    for why, xy in _earlier_feet(event, trial, touchdown, gait, footholds, start_xy):
+    for why, xy in _earlier_feet(event, trial, touchdown, gait, footholds, start_xy,
+                                 intended):
         if any(_inside(xy, c, h, foot_radius) for c, h in areas):
             return why
     return None

@@ -89,13 +89,22 @@ def draw_trial(stream: Stream, seed: int, leg_index: int, trial: int, leg: str,
     d = TRIAL_DISTRIBUTION
     lo, hi = d["later_landings"]
     touchdown = scenario.touchdown + int(rng.integers(lo, hi + 1))
+    offset, drawn = offset_and_friction(rng, stride, scenario)
+    return Trial(leg, condition, trial=trial, seed=run_seed(rng), offset=offset,
+                 touchdown=touchdown, friction=drawn)
+
+
+def offset_and_friction(rng: np.random.Generator, stride: float, scenario: Scenario
+                        ) -> tuple[tuple[float, float], float | None]:
+    """A trial's event offset (dx, dy) [m] and friction (None: not a low-friction event),
+    drawn from ``rng`` by :data:`TRIAL_DISTRIBUTION`."""
+    d = TRIAL_DISTRIBUTION
     half = d["offset_strides"] * stride
     offset = (float(rng.uniform(-half, half)), float(rng.uniform(-half, half)))
     f_lo, f_hi = d["friction_factor"]
     factor = math.exp(float(rng.uniform(math.log(f_lo), math.log(f_hi))))
     drawn = min(2.0, scenario.friction * factor) if scenario.kind in FRICTION_KINDS else None
-    return Trial(leg, condition, trial=trial, seed=run_seed(rng), offset=offset,
-                 touchdown=touchdown, friction=drawn)
+    return offset, drawn
 
 
 def plain_seed(stream: Stream, seed: int) -> int:

@@ -27,6 +27,8 @@ class Trial:
         friction: plate or patch friction (None: the scenario's) [-].
         noise: scale of the sensor noise (1: the configured noise) [-].
         redraws: how many draws before this one were refused by the placement rule.
+        course_from_s: the course scenario: where on the course the run starts walking [s]
+            (the robot standing there; None: not a course run or its start).
         record_frames: also record the full simulator state for rendering.
     """
 
@@ -39,6 +41,7 @@ class Trial:
     friction: float | None = None
     noise: float = 1.0
     redraws: int = 0
+    course_from_s: float | None = None
     record_frames: bool = field(default=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -57,6 +60,10 @@ class Trial:
             raise ConfigError("experiment.friction", self.friction, "a value in (0, 2]")
         if not (math.isfinite(self.noise) and 0 <= self.noise <= 100):
             raise ConfigError("experiment.noise", self.noise, "a value in [0, 100]")
+        if self.course_from_s is not None and not (math.isfinite(self.course_from_s)
+                                                   and self.course_from_s >= 0):
+            raise ConfigError("experiment.course_from_s", self.course_from_s,
+                              "a course time >= 0 [s]")
 
     @property
     def label(self) -> str:
