@@ -12,6 +12,7 @@ from rich.markup import escape
 
 from hexcache import __version__
 from hexcache.cli.base import ConfigArg, config_and_robot, from_config, reported
+from hexcache.cli.course import COURSE, run_course
 from hexcache.cli.usage import choices
 from hexcache.output import (
     check_output_folder,
@@ -31,7 +32,7 @@ SeedStream = choices("SeedStream", STREAMS)
 REPORTED = SeedStream(STREAMS[0])
 
 WRITES = ("runs.csv", "plain.csv", "tables.md", "summary.json", "traces.npz", "library.md",
-          "randomised.md", "distributions.json", "randomised.png")
+          "randomised.md", "distributions.json", "randomised.png", "course.md")
 """Files an experiment writes into its folder (besides figures, frames and bags)."""
 SIGNATURE = ("runs.csv", "library.md")
 """Files only an experiment writes: a folder holding one is an experiment's."""
@@ -67,7 +68,9 @@ def experiment(
     scenario: Annotated[list[str] | None, typer.Option(
         help=escape(f"Scenarios of the library ({', '.join(KINDS)}, or the config's "
                     "[scenario.NAME]; repeat or comma-separate; default: plate). Several go "
-                    "to OUT/NAME/ with a summary in OUT/library.md."))] = None,
+                    f"to OUT/NAME/ with a summary in OUT/library.md. '{COURSE}' (alone): "
+                    "the robot walks a commanded course, slips in turns, sideways and in "
+                    "the ripple and wave gaits (docs/experiments.md)."))] = None,
     randomised: Annotated[int | None, typer.Option(
         min=1, metavar="N", help="Instead: N slips drawn at random (scenario, leg, landing, "
                                  "friction, placement, sensor noise), each under every "
@@ -140,8 +143,14 @@ def experiment(
                                           else config.robot.legs)
         chosen = tuple(c.value for c in conditions or ()) or CONDITIONS
         scenarios = tuple(scenario or ()) or (KINDS if randomised is not None else ("plate",))
-        _check_options(leg_names, robot.model.leg_names, scenarios, tuple(world.scenarios),
-                       chosen, artefact)
+        course = COURSE in scenarios
+        for option, given in (("--scenario", len(scenarios) > 1), ("--randomised", randomised),
+                              ("--bag", bag), ("--scheduler", scheduler)):
+            if course and given:
+                raise typer.BadParameter(f"not with --scenario {COURSE} (it runs alone, "
+                                         "locally)", param_hint=option)
+        _check_options(leg_names, robot.model.leg_names, scenarios,
+                       (*world.scenarios, COURSE), chosen, artefact)
         check_output_folder(out, "experiment", WRITES, signature=SIGNATURE, force=force,
                             inputs={"config": config_path, "artefact": artefact,
                                     "URDF": Path(config.robot.urdf_path)})
@@ -153,6 +162,14 @@ def experiment(
         written: list[Path] = []
         with removed_on_failure(out):
             prepare_folder(out)
+            if course:
+                written = run_course(config_path, artefact, out, config, robot,
+                                     legs=tuple(legs or ()), trials=trials, conditions=chosen,
+                                     jobs=jobs or os.cpu_count() or 1, quick=quick,
+                                     plain_walk=plain_walk, stream=stream, seed=seed,
+                                     progress=progress)
+                write_manifest(out, "experiment", written, creator=f"hexcache {__version__}")
+                return
             if randomised is not None:
                 done = run_randomised_experiment(
                     config_path, artefact, out, Randomised(

@@ -13,7 +13,8 @@ from typing import Any
 
 _HOME = {
     "run_experiment": "pipeline", "run_library": "pipeline",
-    "run_randomised_experiment": "pipeline",
+    "run_randomised_experiment": "pipeline", "run_course_experiment": "pipeline",
+    "CourseProtocol": "run.course",
     "load_result": "report.files", "write_report": "report.files",
     "ExperimentResult": "run.protocol", "Outcome": "run.protocol", "Protocol": "run.protocol",
     "make_setup": "run.protocol", "run_protocol": "run.protocol", "setup_for": "run.protocol",

@@ -1,6 +1,6 @@
 """The whole experiment behind ``hexcache experiment``: set up, run the protocol (one
 scenario, the library, or the randomised protocol), write the report and the traces, and
-render the frame strips of the recorded runs."""
+render the frame strips of the recorded runs; or the course protocol and its report."""
 
 from __future__ import annotations
 
@@ -11,9 +11,11 @@ from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.errors import SimulationError
 from hexrun.model.robot import build_robot
+from hexsim.experiment.report.course import write_course_report
 from hexsim.experiment.report.files import write_report, write_traces
 from hexsim.experiment.report.library import write_library, write_randomised
 from hexsim.experiment.report.render import frame_strip
+from hexsim.experiment.run.course import CourseProtocol, CourseResult, run_course_protocol
 from hexsim.experiment.run.protocol import (
     ExperimentResult,
     MapRuns,
@@ -102,3 +104,15 @@ def run_randomised_experiment(config_path: str | Path, artefact_path: str | Path
     setups = randomised_setups(base, world_from_config(config), protocol)
     result = run_randomised(setups, protocol, progress=progress)
     return result, write_randomised(result, out)
+
+
+def run_course_experiment(config_path: str | Path, artefact_path: str | Path | None,
+                          out: Path, protocol: CourseProtocol, *,
+                          progress: Callable[[int, int, Outcome], None] | None = None,
+                          map_runs: MapRuns | None = None
+                          ) -> tuple[CourseResult, dict[str, Path]]:
+    """The course protocol behind ``hexcache experiment --scenario course``
+    (:mod:`hexsim.experiment.run.course`) and its report in ``out``."""
+    setup = make_setup(config_path, artefact_path, protocol.events[0], protocol.timing)
+    result = run_course_protocol(setup, protocol, progress=progress, map_runs=map_runs)
+    return result, write_course_report(result, out)

@@ -24,6 +24,7 @@ from hexrun.errors import ConfigError, HexstabError, SimulationError
 from hexrun.model.robot import Robot, build_robot
 from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.control.executor import ExecutorConfig
+from hexsim.experiment.run.course_rows import course_columns
 from hexsim.experiment.run.rows import plain_row, slip_row, traces_of
 from hexsim.experiment.run.runner import Setup, run_episode
 from hexsim.experiment.scenario.draws import (
@@ -172,6 +173,8 @@ def run_one(setup: Setup, trial: Trial, bags: tuple[Path, str] | None = None
             write_run_bag(bags[0] / bag_name(stem, bags[1]), bags[1], ep.streams or [],
                           setup.robot.model.joint_names)
         row = slip_row(setup, ep) if trial.leg is not None else plain_row(ep)
+        if setup.course is not None:
+            row.update(course_columns(setup, ep))
         return Outcome(trial, row, traces_of(ep)), ep.frames
     except HexstabError as exc:  # reported in the parent, with the run's name
         return f"{trial.label}: {exc}", None
