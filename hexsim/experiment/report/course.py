@@ -4,7 +4,8 @@ course walks), ``summary.json`` (:func:`course_summary`), ``course.md`` (its tab
 landed on their own surface, were detected in their window, the median foot travel at
 detection, sigma, peak and rms tilt, t_rec, topples) and the false detections (outside any
 slip's window) per gait, per course segment and per both, in the plain walks and the slip
-runs together, with the plain walks' seconds per gait and segment beside."""
+runs together, with the plain walks' walking seconds per gait and segment beside, how far
+along the course they got and the terminal decisions (after one the robot holds)."""
 
 from __future__ import annotations
 
@@ -69,7 +70,8 @@ def course_summary(result: CourseResult) -> dict[str, Any]:
         "trials": p.trials, "jobs": p.jobs, "stream": p.stream, "seed": p.seed,
         "timing": asdict(p.timing), "wall_s": result.wall_s, "course_s": course.seconds,
         "segments": [s._asdict() for s in course.segments],
-        "slips": {}, "false_detections": {}, "plain_walk_s": {}, "walked_s": {}}
+        "slips": {}, "false_detections": {}, "plain_walk_s": {}, "course_reached_s": {},
+        "walked_s": {}}
     for c in p.conditions:
         rows = [r for r in slips if r["condition"] == c]
         w = p.timing.window_s
@@ -78,9 +80,11 @@ def course_summary(result: CourseResult) -> dict[str, Any]:
         prow = [r for r in plain if r["condition"] == c]
         out["false_detections"][c] = {**_false(rows + prow),
                                       "plain": sum(int(r["false_detections"]) for r in prow),
-                                      "slip_runs": sum(int(r["false_detections"]) for r in rows)}
+                                      "slip_runs": sum(int(r["false_detections"]) for r in rows),
+                                      "gave_up": sum(int(r["gave_up"]) for r in rows + prow)}
         if prow:
             out["plain_walk_s"][c] = sum(float(r["walk_s"]) for r in prow)
+            out["course_reached_s"][c] = min(float(r["course_reached_s"]) for r in prow)
             walked: Counter[str] = Counter()
             for r in prow:
                 walked.update(json.loads(r["walked_where"]))
@@ -109,11 +113,13 @@ def course_markdown(s: dict[str, Any]) -> str:
     for what, key in (("gait", "by_gait"), ("course segment", "by_segment")):
         names = sorted({n for c in conds for n in s["false_detections"][c][key]})
         lines += ["", f"## False detections per {what} (plain walks and slip runs)", "",
-                  "| condition | total | " + " | ".join(names) + " |",
-                  "| --- | --- |" + " --- |" * len(names)]
+                  "| condition | total | terminal | plain walk reached [s] | "
+                  + " | ".join(names) + " |", "| --- | --- | --- | --- |" + " --- |" * len(names)]
         for c in conds:
             f = s["false_detections"][c]
-            lines.append(f"| {c} | {f['total']} | "
+            reached = s["course_reached_s"].get(c)
+            lines.append(f"| {c} | {f['total']} | {f['gave_up']} | "
+                         f"{'-' if reached is None else f'{reached:.1f}'} | "
                          + " | ".join(str(f[key].get(n, 0)) for n in names) + " |")
     return "\n".join(lines) + "\n"
 

@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from hexsim.control.executor import ExecutorMode
 from hexsim.experiment.analysis.metrics import EARLY_DETECTION_S
-from hexsim.experiment.run.runner import Episode, Setup
+from hexsim.experiment.run.runner import MODE_CODES, Episode, Setup
 from hexsim.experiment.scenario.course_draws import plan_for
 
 STANDING = "standing"
@@ -24,7 +25,10 @@ STANDING = "standing"
 
 def course_columns(setup: Setup, ep: Episode) -> dict[str, Any]:
     """The course columns of ``ep``'s row (module docstring); ``false_where`` and, for a
-    plain walk, ``walked_where`` are JSON objects keyed ``gait/segment`` (counts, seconds)."""
+    plain walk, ``walked_where`` (the seconds the gait walked, pauses left out) are JSON
+    objects keyed ``gait/segment``; ``course_reached_s`` is how far along the course the run
+    got [s] and ``gave_up`` its terminal decisions (after one the robot holds: the walk
+    ends there)."""
     course = setup.course
     assert course is not None
     tr = ep.trial
@@ -32,13 +36,17 @@ def course_columns(setup: Setup, ep: Episode) -> dict[str, Any]:
     gaits = setup.config.walk.gaits
     where = [_where(setup, ep, float(e["t"]), t0) for e in ep.events
              if e["event"] == "detected" and _false(ep, float(e["t"]), setup.timing.window_s)]
+    reached = float(ep.tick_course[:, 0].max()) if len(ep.tick_course) else 0.0
     out: dict[str, Any] = {"course_from_s": t0, "false_detections": len(where),
-                           "false_where": json.dumps(dict(sorted(Counter(where).items())))}
+                           "false_where": json.dumps(dict(sorted(Counter(where).items()))),
+                           "course_reached_s": t0 + reached,
+                           "gave_up": sum(1 for e in ep.events if e["event"] == "gave_up")}
     if tr.leg is None:
         walked: Counter[str] = Counter()
         dt = np.diff(ep.tick_t, append=ep.tick_t[-1]) if len(ep.tick_t) else np.zeros(0)
-        for (tc, g), d, t in zip(ep.tick_course, dt, ep.tick_t, strict=True):
-            if t >= ep.t_walk:
+        walking = ep.tick_mode == MODE_CODES[ExecutorMode.WALK]
+        for (tc, g), d, w in zip(ep.tick_course, dt, walking, strict=True):
+            if w:
                 seg = course.segments[course.segment_at(t0 + tc)].name
                 walked[f"{gaits[int(g)]}/{seg}"] += float(d)
         out["walked_where"] = json.dumps({k: round(v, 3) for k, v in sorted(walked.items())})
