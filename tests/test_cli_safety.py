@@ -329,7 +329,7 @@ def test_option_mistakes_are_named_as_options(runtime_artefact: Path, tmp_path: 
         (*experiment, "--conditions", "none", "--legs", "lf,bogus"):
             "error: --legs: 'bogus' is not one of lf, rf, lm, rm, lr, rr",
         (*experiment, "--conditions", "none", "--scenario", "bogus"):
-            "error: --scenario: 'bogus' is not one of plate, ice, hole, push, slope",
+            "error: --scenario: 'bogus' is not one of plate, ice, hole, push, slope, course",
         (*experiment, "--bag", "zip"): "error: --bag: 'zip' is not one of rosbag1, sqlite3, mcap",
         (*experiment, "--stream", "test"): "error: --stream: 'test' is not one of reported, tuning",
         ("experiment", CONFIG, "--out", out, "--randomised", "2", "--compute-scale", "2"):

@@ -44,7 +44,7 @@ def course_columns(setup: Setup, ep: Episode) -> dict[str, Any]:
     if tr.leg is None:
         walked: Counter[str] = Counter()
         dt = np.diff(ep.tick_t, append=ep.tick_t[-1]) if len(ep.tick_t) else np.zeros(0)
-        walking = ep.tick_mode == MODE_CODES[ExecutorMode.WALK]
+        walking = (ep.tick_mode == MODE_CODES[ExecutorMode.WALK]) & (ep.tick_t >= ep.t_walk)
         for (tc, g), d, w in zip(ep.tick_course, dt, walking, strict=True):
             if w:
                 seg = course.segments[course.segment_at(t0 + tc)].name

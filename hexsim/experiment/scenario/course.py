@@ -9,11 +9,11 @@ of the course (no physics): every landing of every leg with its time, its footho
 simulator's world, the body's heading and the gait walked, which is where a slip's surface
 is placed (:mod:`.course_draws`). The engine's world (where its walk started) is mapped onto
 the simulator's by the planar rigid motion that best fits the standing feet of both. The
-simulated robot does not walk exactly as far as the kinematic engine (its feet and servos
-give; on the default robot a foothold 8 s into a turn lies some 60 mm from the kinematic
-one), so a course's plans are *measured* as the recorded cycle's footholds are: the landing
-times, gaits and headings are the kinematic run's, the footholds and the standing feet those
-of a walk of condition ``none`` on the bare ground (``Course.measure``, set by
+simulated robot does not walk exactly as the kinematic engine does (its feet and servos give,
+and it turns less than commanded: tens of millimetres after a few seconds of a turn on the
+default robot), so a course's plans are *measured* as the recorded cycle's footholds are:
+the landing times, gaits and headings are the kinematic run's, the footholds and the
+standing feet those of a walk of condition ``none`` on the bare ground (``Course.measure``, set by
 :meth:`hexsim.experiment.run.runner.Setup.with_course`)."""
 
 from __future__ import annotations
