@@ -1,20 +1,18 @@
-"""The course the robot walks in ``--scenario course``, and where its feet land on it.
-
-The course is :func:`hexsim.synthetic.walk_streams.course_schedule` (straight, turns both ways
-while walking, a stop, turns on the spot both ways, sideways both ways, backwards, 1.5 x
-speed, speed changes, a stop; a gait switch every 12 s), repeated to the length asked for.
-Its *segments* are the spans between two targets, each named by its command
-(:func:`command_name`). A :class:`CoursePlan` is a kinematic run of the gait engine on a part
-of the course (no physics): every landing of every leg with its time, its foothold in the
-simulator's world, the body's heading and the gait walked, which is where a slip's surface
-is placed (:mod:`.course_draws`). The engine's world (where its walk started) is mapped onto
-the simulator's by the planar rigid motion that best fits the standing feet of both. The
-simulated robot does not walk exactly as the kinematic engine does (its feet and servos give,
-and it turns less than commanded: tens of millimetres after a few seconds of a turn on the
-default robot), so a course's plans are *measured* as the recorded cycle's footholds are:
-the landing times, gaits and headings are the kinematic run's, the footholds and the
-standing feet those of a walk of condition ``none`` on the bare ground (``Course.measure``, set by
-:meth:`hexsim.experiment.run.runner.Setup.with_course`)."""
+"""The course the robot walks in ``--scenario course``, and where its feet land on it. The
+course is :func:`hexsim.synthetic.walk_streams.course_schedule` (straight, turns both ways while
+walking, a stop, turns on the spot both ways, sideways both ways, backwards, 1.5 x speed, speed
+changes, a stop; a gait switch every 12 s), repeated to the length asked for. Its *segments* are
+the spans between two targets, each named by its command (:func:`command_name`). A
+:class:`CoursePlan` is a kinematic run of the gait engine on a part of the course (no physics):
+every landing of every leg with its time, its foothold in the simulator's world, the body's
+heading and the gait walked, which is where a slip's surface is placed (:mod:`.course_draws`).
+The engine's world (where its walk started) is mapped onto the simulator's by the planar rigid
+motion that best fits the standing feet of both. The simulated robot does not walk exactly as
+the kinematic engine does (its feet and servos give: it covers less ground, and its heading
+drifts over the turns), so a course's plans are *measured* as the recorded cycle's footholds
+are: the landing times, gaits and headings are the kinematic run's, the footholds and the
+standing feet those of a walk of condition ``none`` on the bare ground (``Course.measure``, set
+by :meth:`hexsim.experiment.run.runner.Setup.with_course`)."""
 
 from __future__ import annotations
 

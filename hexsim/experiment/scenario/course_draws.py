@@ -1,23 +1,21 @@
-"""Slips on the course: which landings a slip may be placed on, how a trial draws one, and
-where its plate (or ice patches) lies (docs/experiments.md, "The course").
-
-A slip *class* is where the issue wants slips caught: during a walking ``turn``, a ``spot
-turn``, ``sideways`` walking, and in the ``ripple`` and ``wave`` gaits. A landing is a
-candidate of its class when its whole stance lies in one segment of the course after the
-rate limits have reached the segment's command, the engine walks its gait steadily there
-(no switch, start or stop) and the segment (or, for a gait class, the gait) is the class's.
-A slip's run starts, from standing, at the start of the segment before the slip's (its
-lead-in), so that the robot walks into the slip's segment as the course does; the landings
-are those of the kinematic run of that part (:class:`~.course.CoursePlan`).
-
-Trial k of class c draws from its own generator, key ``(seed, COURSE_TAG, c, k)`` in the
-stream (``(..., attempt)`` for a redraw), one candidate uniformly and then the offset and
-friction as every scenario's trials do (:func:`~.draws.offset_and_friction`). The plate lies
-outward of the foothold along B's lateral axis at the landing (the side of the leg), its
-edges axis-aligned in the world (the longer along the world axis nearer the body's heading);
-ice adds the patch of the leg whose landing is nearest in time (a tripod partner in the
-tripod gait). The placement rule of :mod:`.conflicts` then cuts it back from, or refuses it
-for, every foot that would meet it before the intended landing."""
+"""Slips on the course: which landings a slip may be placed on, how a trial draws one, and where
+its plate (or ice patches) lies (docs/experiments.md, "The course"). A slip *class* is where the
+issue wants slips caught: during a walking ``turn``, a ``spot turn``, ``sideways`` walking, and
+in the ``ripple`` and ``wave`` gaits. A landing is a candidate of its class when its whole
+stance lies in one segment of the course after the rate limits have reached the segment's
+command, the engine walks its gait steadily there (no switch, start or stop) and the segment
+(or, for a gait class, the gait) is the class's. A slip's run starts, from standing, at the
+start of the segment before the slip's (its lead-in), so that the robot walks into the slip's
+segment as the course does; the landings are those of the plan of that part
+(:class:`~.course.CoursePlan`). Trial k of class c draws from its own generator, key ``(seed,
+COURSE_TAG, c, k)`` in the stream (``(..., attempt)`` for a redraw), one candidate uniformly and
+then the offset and friction as every scenario's trials do
+(:func:`~.draws.offset_and_friction`). The plate lies outward of the foothold along B's lateral
+axis at the landing (the side of the leg), its edges axis-aligned in the world (the longer along
+the world axis nearer the body's heading); ice adds the patch of the leg whose landing is
+nearest in time (a tripod partner in the tripod gait). The placement rule of :mod:`.conflicts`
+then cuts it back from, or refuses it for, every foot that would meet it before the intended
+landing."""
 
 from __future__ import annotations
 
