@@ -11,14 +11,19 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
+
+import numpy as np
 
 from hexrun.errors import ConfigError
 from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
 from hexsim.experiment.run.protocol import MapRuns, Outcome, run_trials
-from hexsim.experiment.run.runner import Setup
+from hexsim.experiment.run.runner import Setup, run_episode
+from hexsim.experiment.scenario.course import CoursePlan, build_course, planar_fit
 from hexsim.experiment.scenario.course_draws import COURSE_EVENTS, SLIP_CLASSES, course_trials
 from hexsim.experiment.scenario.draws import STREAMS, Stream, plain_seed
 from hexsim.experiment.scenario.event import Scenario, Timing
+from hexsim.experiment.scenario.placement import footholds_from_walk
 from hexsim.experiment.scenario.trial import Trial
 
 
@@ -91,13 +96,41 @@ class CourseResult:
         return [o.row for o in self.outcomes if o.trial.leg is None]
 
 
+def with_course(setup: Setup, seconds: float) -> Setup:
+    """``setup`` walking the course (repeated to at least ``seconds`` [s]) with the gait
+    engine, its world mapped onto the simulator's by the standing feet of both, its plans
+    measured (:func:`measured_plan`)."""
+    course = build_course(setup.config, setup.robot, seconds)
+    engine = course.engine()
+    sim = setup.build_sim()
+    sim.reset(engine.q())
+    world = planar_fit(engine.tips_in_world()[:, :2], sim.tips_in_world()[:, :2])
+    kinematic = replace(setup, course=replace(course, world=world, _plans={}))
+    return replace(setup, course=replace(course, world=world, _plans={},
+                                         measure=partial(measured_plan, kinematic)))
+
+
+def measured_plan(setup: Setup, plan: CoursePlan, seconds: float) -> CoursePlan:
+    """``plan`` (a kinematic run of the course from its ``t0``) with the footholds and the
+    standing feet where the simulated robot puts them: one walk of condition ``none`` (seed
+    0) on the scenario's bare ground from ``t0``, each foothold the foot's position 0.1 s
+    after its landing time (:func:`footholds_from_walk`; a landing past the walk: nan)."""
+    ep = run_episode(setup, Trial(None, "none", seed=0, course_from_s=plan.t0),
+                     duration_s=seconds + 0.2)
+    start = ep.tips_xy[min(int(np.searchsorted(ep.tick_t, ep.t_walk)), len(ep.tick_t) - 1)]
+    t_land = ep.t_walk + np.where(np.isfinite(plan.times), plan.times, 0.0)
+    footholds = footholds_from_walk(ep.tick_t, ep.tips_xy, t_land)
+    footholds[~np.isfinite(plan.times)] = np.nan
+    return plan._replace(footholds=footholds, start_xy=np.asarray(start))
+
+
 def course_setups(base: Setup, protocol: CourseProtocol) -> list[Setup]:
     """One setup per event, all walking one course (measured once: the same bare ground)
     repeated to the plain walk's length, with the protocol's timing."""
     walking = replace(base, scenario=protocol.events[0], timing=protocol.timing)
     if walking.footholds is None or walking.scale is None or walking.bare != base.bare:
         walking = walking.with_footholds()  # the robot's sizes, on this ground
-    walking = walking.with_course(protocol.timing.plain_walk_s)
+    walking = with_course(walking, protocol.timing.plain_walk_s)
     return [replace(walking, scenario=e) for e in protocol.events]
 
 

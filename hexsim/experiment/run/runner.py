@@ -2,14 +2,17 @@
 
 Timeline of an episode (times on the simulation clock, which restarts after settling):
 
-1. the robot settles under its servos at ``gait.q(0)`` (``Sim.reset``), then stands for
-   ``Timing.stand_s`` while the controller already receives the sensor streams;
-2. it walks straight with the tripod gait (:class:`~hexsim.control.executor.GaitExecutor`);
+1. the robot settles under its servos at ``gait.q(0)`` (``Sim.reset``; on a course the gait
+   engine's standing pose), then stands for ``Timing.stand_s`` while the controller already
+   receives the sensor streams;
+2. it walks straight with the tripod gait (:class:`~hexsim.control.executor.GaitExecutor`),
+   or on a course the gait engine under the course's commands
+   (:class:`~hexsim.control.course_executor.CourseExecutor`);
 3. a run with an event ends ``window_s + tail_s`` after the event's onset (the scenario's
    rule: first contact with the plate, the foot reaching into the hole, the push; or when
-   the gait says it should have happened), extended by up to ``max_recovery_s`` while a
-   recovery is still going on; a plain-floor walk ends after ``plain_walk_s``; any run
-   ends at a topple.
+   the gait says it should have happened, on a course plus the time the walk paused),
+   extended by up to ``max_recovery_s`` while a recovery is still going on; a plain-floor
+   walk ends after ``plain_walk_s``; any run ends at a topple.
 
 The control loop runs at the servo bus ticks (the joint rate, 35 Hz on the PhantomX). Between
 ticks, every sensor sample is handed to the controller in arrival order. What the controller
@@ -37,7 +40,6 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -52,7 +54,7 @@ from hexsim.control.course_executor import CourseExecutor
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
 from hexsim.experiment.scenario.conflicts import event_conflicts, fit_event
-from hexsim.experiment.scenario.course import Course, CoursePlan, build_course, planar_fit
+from hexsim.experiment.scenario.course import Course
 from hexsim.experiment.scenario.course_draws import course_event, course_event_problem
 from hexsim.experiment.scenario.event import Scenario, Timing
 from hexsim.experiment.scenario.placement import (
@@ -90,8 +92,9 @@ class Setup:
         footholds: (L, k, 2) measured footholds on the scenario's bare ground [m, world],
             or None. scale: the robot's sizes (with the footholds). start_xy: (L, 2) where
             the feet stand when the walk starts [m, world] (with the footholds).
-        course: the course walked (``--scenario course``; :meth:`with_course`), or None: the
-            recorded cycle, straight ahead.
+        course: the course walked (``--scenario course``;
+            :func:`hexsim.experiment.run.course.with_course`), or None: the recorded cycle,
+            straight ahead.
     """
 
     config: HexstabConfig
@@ -139,18 +142,6 @@ class Setup:
         radius = float(np.max(self.build_sim().foot_radius))
         return replace(self, footholds=footholds, start_xy=start,
                        scale=robot_scale(self.robot, self.gait, footholds, radius))
-
-    def with_course(self, seconds: float) -> Setup:
-        """This setup walking the course (repeated to at least ``seconds`` [s]) with the gait
-        engine, its world mapped onto the simulator's by the standing feet of both."""
-        course = build_course(self.config, self.robot, seconds)
-        engine = course.engine()
-        sim = self.build_sim()
-        sim.reset(engine.q())
-        world = planar_fit(engine.tips_in_world()[:, :2], sim.tips_in_world()[:, :2])
-        kinematic = replace(self, course=replace(course, world=world, _plans={}))
-        return replace(self, course=replace(course, world=world, _plans={},
-                                            measure=partial(measured_plan, kinematic)))
 
     @property
     def gait(self) -> TripodGait:
@@ -386,7 +377,10 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
         if sim.body_touches_floor() or abs(roll) > lim or abs(pitch) > lim:
             ep.toppled, ep.t_topple = True, t
             break
-        if t >= t_cap or (t >= t_end and not loop.recovering):
+        # a course's slip comes as much later as the walk paused before it
+        late = executor.paused_s if (setup.course is not None and trial.leg is not None
+                                     and math.isnan(ep.t_onset)) else 0.0
+        if t >= t_cap + late or (t >= t_end + late and not loop.recovering):
             break
     ep.truth = streams.truth()
     ep.tick_t = np.array([x[0] for x in ticks])
@@ -407,20 +401,6 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     loop.close()
     ep.wall_s = time.perf_counter() - wall0
     return ep
-
-
-def measured_plan(setup: Setup, plan: CoursePlan, seconds: float) -> CoursePlan:
-    """``plan`` (a kinematic run of the course from its ``t0``) with the footholds and the
-    standing feet where the simulated robot puts them: one walk of condition ``none`` (seed
-    0) on the scenario's bare ground from ``t0``, each foothold the foot's position 0.1 s
-    after its landing time (:func:`footholds_from_walk`; a landing past the walk: nan)."""
-    ep = run_episode(setup, Trial(None, "none", seed=0, course_from_s=plan.t0),
-                     duration_s=seconds + 0.2)
-    start = ep.tips_xy[min(int(np.searchsorted(ep.tick_t, ep.t_walk)), len(ep.tick_t) - 1)]
-    t_land = ep.t_walk + np.where(np.isfinite(plan.times), plan.times, 0.0)
-    footholds = footholds_from_walk(ep.tick_t, ep.tips_xy, t_land)
-    footholds[~np.isfinite(plan.times)] = np.nan
-    return plan._replace(footholds=footholds, start_xy=np.asarray(start))
 
 
 def measure_footholds(setup: Setup, landings: int | None = None) -> np.ndarray:

@@ -12,7 +12,7 @@ the kinematic engine does (its feet and servos give: it covers less ground, and 
 drifts over the turns), so a course's plans are *measured* as the recorded cycle's footholds
 are: the landing times, gaits and headings are the kinematic run's, the footholds and the
 standing feet those of a walk of condition ``none`` on the bare ground (``Course.measure``, set
-by :meth:`hexsim.experiment.run.runner.Setup.with_course`)."""
+by :func:`hexsim.experiment.run.course.with_course`)."""
 
 from __future__ import annotations
 
