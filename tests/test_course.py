@@ -9,6 +9,7 @@ import csv
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -150,3 +151,38 @@ def test_each_slip_lands_on_its_own_plate_in_its_segment(course_quick: Path) -> 
     for r in none:  # every condition meets the same slip
         b = both[(r["leg"], r["trial"])]
         assert (b["event_x_m"], b["course_t_land_s"]) == (r["event_x_m"], r["course_t_land_s"])
+
+
+def test_course_slips_are_drawn_per_stream_and_pass_the_placement_rule(
+        default_config: HexstabConfig, robot: Robot) -> None:
+    """The kinematic plans (no MuJoCo): the same slips for a seed, other ones in the tuning
+    stream, every drawn slip in its class and clean by the placement rule, ice's second
+    patch under another leg."""
+    from hexsim.experiment.scenario import Scenario
+    from hexsim.experiment.scenario.course_draws import course_event, course_event_problem
+    from hexsim.experiment.scenario.course_draws import course_trials as draw
+    from hexsim.experiment.scenario.placement import RobotScale
+
+    course = build_course(default_config, robot, 60.0)
+    scale = RobotScale(0.12, 0.27, 0.06, 3.0, np.zeros((6, 2)), 0.012)
+    events = (Scenario("plate", "plate"), Scenario("ice", "ice"))
+
+    def accept(name: str) -> Any:
+        scenario = next(e for e in events if e.name == name)
+        return lambda t: course_event_problem(scenario, t, course, scale)
+
+    def slips(stream: str) -> list[Any]:
+        return draw(stream, 1, course, robot.model.leg_names, ("turn", "wave"), 2,  # type: ignore[arg-type]
+                    ("none", "both"), 0.12, events, {e.name: accept(e.name) for e in events})
+
+    a, b, tuning = slips("reported"), slips("reported"), slips("tuning")
+    assert a == b and len(a) == 2 * 2 * 2 * 2  # events x classes x trials x conditions
+    assert [t for _, t, _ in a] != [t for _, t, _ in tuning]
+    assert len({t.trial for _, t, _ in a}) == 8  # labels unique over events and classes
+    for name, trial, cand in a:
+        seg = course.segments[cand.segment]
+        assert (seg.name.startswith("turn ") if cand.cls == "turn" else cand.gait == "wave")
+        assert trial.course_from_s == cand.t0 and trial.touchdown == cand.n
+        event = course_event(next(e for e in events if e.name == name), trial, course, scale)
+        assert len(event.terrain.plates) == (2 if name == "ice" else 1)
+        assert len(set(event.legs)) == len(event.terrain.plates)

@@ -23,8 +23,8 @@ def run_course(config_path: Path, artefact: Path | None, out: Path, config: Hexs
                conditions: tuple[str, ...], jobs: int, quick: bool, plain_walk: float | None,
                stream: str, seed: int | None, progress: Callable[..., None]) -> list[Path]:
     """Run the course protocol into ``out``: slips on every leg (``legs``), of every class,
-    on the plate and ice (--quick: the plate only, 1 slip per class, 20 s plain walks); the
-    files written."""
+    on the plate and ice, 3 per class and event (--quick: the plate only, 1 slip per class,
+    20 s plain walks); the files written."""
     from hexsim.experiment import CourseProtocol, run_course_experiment, world_from_config
 
     world = world_from_config(config)
@@ -32,7 +32,8 @@ def run_course(config_path: Path, artefact: Path | None, out: Path, config: Hexs
     events = ("plate",) if quick else ("plate", "ice")
     protocol = CourseProtocol(legs=legs or robot.model.leg_names,
                               events=tuple(world.scenario(e) for e in events),
-                              trials=trials or 1, conditions=conditions, jobs=jobs,
+                              trials=trials or (1 if quick else 3), conditions=conditions,
+                              jobs=jobs,
                               timing=replace(world.timing, plain_walk_s=walk_s),
                               stream=stream, seed=1 if seed is None else seed)  # type: ignore[arg-type]
     result, files = run_course_experiment(config_path, artefact, out, protocol,
