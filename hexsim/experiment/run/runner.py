@@ -2,14 +2,17 @@
 
 Timeline of an episode (times on the simulation clock, which restarts after settling):
 
-1. the robot settles under its servos at ``gait.q(0)`` (``Sim.reset``), then stands for
-   ``Timing.stand_s`` while the controller already receives the sensor streams;
-2. it walks straight with the tripod gait (:class:`~hexsim.control.executor.GaitExecutor`);
+1. the robot settles under its servos at ``gait.q(0)`` (``Sim.reset``; on a course the gait
+   engine's standing pose), then stands for ``Timing.stand_s`` while the controller already
+   receives the sensor streams;
+2. it walks straight with the tripod gait (:class:`~hexsim.control.executor.GaitExecutor`),
+   or on a course the gait engine under the course's commands
+   (:class:`~hexsim.control.course_executor.CourseExecutor`);
 3. a run with an event ends ``window_s + tail_s`` after the event's onset (the scenario's
    rule: first contact with the plate, the foot reaching into the hole, the push; or when
-   the gait says it should have happened), extended by up to ``max_recovery_s`` while a
-   recovery is still going on; a plain-floor walk ends after ``plain_walk_s``; any run
-   ends at a topple.
+   the gait says it should have happened, on a course plus the time the walk paused),
+   extended by up to ``max_recovery_s`` while a recovery is still going on; a plain-floor
+   walk ends after ``plain_walk_s``; any run ends at a topple.
 
 The control loop runs at the servo bus ticks (the joint rate, 35 Hz on the PhantomX). Between
 ticks, every sensor sample is handed to the controller in arrival order. What the controller
@@ -47,9 +50,12 @@ from hexrun.config import HexstabConfig, RuntimeConfig
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
+from hexsim.control.course_executor import CourseExecutor
 from hexsim.control.executor import ExecutorConfig, ExecutorMode, GaitExecutor
 from hexsim.control.pid import PidConfig
 from hexsim.experiment.scenario.conflicts import event_conflicts, fit_event
+from hexsim.experiment.scenario.course import Course
+from hexsim.experiment.scenario.course_draws import course_event, course_event_problem
 from hexsim.experiment.scenario.event import Scenario, Timing
 from hexsim.experiment.scenario.placement import (
     Event,
@@ -86,6 +92,9 @@ class Setup:
         footholds: (L, k, 2) measured footholds on the scenario's bare ground [m, world],
             or None. scale: the robot's sizes (with the footholds). start_xy: (L, 2) where
             the feet stand when the walk starts [m, world] (with the footholds).
+        course: the course walked (``--scenario course``;
+            :func:`hexsim.experiment.run.course.with_course`), or None: the recorded cycle,
+            straight ahead.
     """
 
     config: HexstabConfig
@@ -100,6 +109,7 @@ class Setup:
     footholds: np.ndarray | None = None
     scale: RobotScale | None = None
     start_xy: np.ndarray | None = None
+    course: Course | None = None
 
     def __post_init__(self) -> None:
         """Refuse a cache built for another robot (its joint names) or another gait: the
@@ -163,6 +173,8 @@ class Setup:
         if self.footholds is None or self.scale is None:
             raise ValueError("Setup.footholds is needed for runs with an event "
                              "(Setup.with_footholds)")
+        if self.course is not None:
+            return course_event(self.scenario, trial, self.course, self.scale)
         n = self.scenario.touchdown if trial.touchdown is None else trial.touchdown
         return fit_event(place_event(self.scenario, trial, self.gait, self.footholds,
                                      self.scale), trial, n, self.gait, self.footholds,
@@ -176,6 +188,8 @@ class Setup:
             return None
         n = self.scenario.touchdown if trial.touchdown is None else trial.touchdown
         assert self.footholds is not None and self.scale is not None
+        if self.course is not None:
+            return course_event_problem(self.scenario, trial, self.course, self.scale)
         return event_conflicts(self.event_for(trial), trial, n, self.gait, self.footholds,
                                self.scale.foot_radius, self.start_xy)
 
@@ -210,6 +224,9 @@ class Episode:
             ``trial.record_frames``.
         streams: with ``record_streams``: the samples and path-done reports the controller
             got, in order (:func:`hexsim.io.bag.write_run_bag`).
+        leg_on_plate: (n_ticks,) the trial leg's foot touches a plate (MuJoCo's contacts).
+        tick_course: (n_ticks, 2) a course run's course time [s] and the index of the gait
+            walked (in ``[walk] gaits``) per tick; (0, 2) otherwise.
     """
 
     trial: Trial
@@ -234,6 +251,8 @@ class Episode:
     wall_s: float = 0.0
     frames: np.ndarray | None = None
     streams: list[Any] | None = None
+    leg_on_plate: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    tick_course: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 def _sensors(setup: Setup, trial: Trial) -> SensorConfig:
@@ -241,6 +260,16 @@ def _sensors(setup: Setup, trial: Trial) -> SensorConfig:
     c, k = setup.sensors, trial.noise
     return replace(c, seed=trial.seed, joint_noise=c.joint_noise * k,
                    imu_noise=c.imu_noise * k, gyro_noise=c.gyro_noise * k)
+
+
+def _executor(setup: Setup, trial: Trial, t_walk: float) -> GaitExecutor:
+    """The run's executor: the recorded cycle from phase 0, or on a course the gait engine
+    walking it (a slip run from its ``course_from_s``, a plain walk from the start)."""
+    if setup.course is None:
+        return GaitExecutor(setup.gait, setup.executor, phase=0.0, t0=t_walk)
+    c = setup.course
+    schedule = c.schedule if trial.course_from_s is None else c.from_time(trial.course_from_s)
+    return CourseExecutor(c.engine(), schedule, setup.gait, setup.executor, t0=t_walk)
 
 
 def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
@@ -264,10 +293,11 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     """
     wall0 = time.perf_counter()
     tm = setup.timing
-    gait = setup.gait
     event = setup.event_for(trial)
     sim = setup.build_sim(event.terrain)
-    q_stand = gait.q(0.0)
+    t_walk = tm.stand_s
+    executor = _executor(setup, trial, t_walk)
+    q_stand = executor.first_command
     sim.reset(q_stand)
     streams = SensorStreams(sim, _sensors(setup, trial), record_truth=True)
     loop = Controller(setup.robot, setup.cache, setup.config.runtime, trial.condition,
@@ -275,15 +305,16 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
                       q_stand=q_stand, **({} if make_stabiliser is None else
                                           {"make_stabiliser": make_stabiliser}))
     leg = None if trial.leg is None else setup.robot.model.leg_names.index(trial.leg)
-    t_walk = tm.stand_s
     t_expected = t_walk + event.t_expected
     ep = Episode(trial, event, t_walk, t_expected)
     t_end = t_walk + (tm.plain_walk_s if duration_s is None else duration_s) \
         if trial.leg is None else t_expected + tm.window_s + tm.tail_s
     t_cap = t_end + (0.0 if trial.leg is None else tm.max_recovery_s)
-    executor = GaitExecutor(gait, setup.executor, phase=0.0, t0=t_walk)
     loop.executor = executor
     ticks: list[tuple[float, int, float]] = []
+    course_ticks: list[tuple[float, int]] = []  # course runs: course time [s], gait index
+    gaits = setup.config.walk.gaits
+    own_plate: list[bool] = []
     tips: list[np.ndarray] = []
     on_event: list[bool] = []
     frames: list[np.ndarray] = []
@@ -309,7 +340,7 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
             loop.apply_due(t, walking=True)
             cmd, done = executor.command(t)
             if loop.pid is not None and executor.mode is ExecutorMode.WALK:
-                cmd = loop.pid.q(gait.tips_in_body(executor.phase), loop.last_cmd, cmd)
+                cmd = loop.pid.q(executor.walk_tips_in_body(), loop.last_cmd, cmd)
             if done:
                 loop.path_done(t)
                 if record_streams:
@@ -322,12 +353,16 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
                 sim.set_base_force(push.force if on else np.zeros(3), push.at_in_body)
                 pushing = on
         ticks.append((t, MODE_CODES[executor.mode], executor.phase))
+        if isinstance(executor, CourseExecutor):
+            course_ticks.append((executor.course_t, gaits.index(executor.gait_name)))
         if leg is None:
             tips.append(sim.tips_in_world()[:, :2])
         else:
             tip = sim.tips_in_world()[leg]
             tips.append(tip[:2])
-            plate = bool(np.any(sim.foot_contacts().plate[list(event.legs)]))
+            contacts = sim.foot_contacts().plate
+            plate = bool(np.any(contacts[list(event.legs)]))
+            own_plate.append(bool(contacts[leg]))
             in_hole = hole is not None and bool(hole.contains(tip[:2]))
             on_event.append(plate or (in_hole and tip[2] < surface))
             if math.isnan(ep.t_onset) and event_onset(
@@ -342,7 +377,10 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
         if sim.body_touches_floor() or abs(roll) > lim or abs(pitch) > lim:
             ep.toppled, ep.t_topple = True, t
             break
-        if t >= t_cap or (t >= t_end and not loop.recovering):
+        # a course's slip comes as much later as the walk paused before it
+        late = executor.paused_s if (setup.course is not None and trial.leg is not None
+                                     and math.isnan(ep.t_onset)) else 0.0
+        if t >= t_cap + late or (t >= t_end + late and not loop.recovering):
             break
     ep.truth = streams.truth()
     ep.tick_t = np.array([x[0] for x in ticks])
@@ -350,6 +388,8 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
     ep.tick_phase = np.array([x[2] for x in ticks])
     ep.tips_xy = np.array(tips)
     ep.on_event = np.array(on_event, dtype=bool)
+    ep.leg_on_plate = np.array(own_plate, dtype=bool)
+    ep.tick_course = np.array(course_ticks, dtype=float).reshape(-1, 2)
     ep.events = loop.events()
     ep.recoveries = loop.recoveries
     ep.monitor_t = loop.monitor_t
