@@ -204,8 +204,8 @@ class Stabiliser:
             self._tracker.reset()
             if self._tracking is not None:
                 self._tracking.forget()
-            if self._motion is not None:
-                self._motion.reset()
+            if self._motion is not None:  # the gait resumes where it paused
+                self._motion.reset(keep_allowance=True)
             return
         if self._motion is not None:  # with the latest call's tilt about the ground
             self._motion.update(t, s.tips, *self._tilt)  # type: ignore[arg-type]

@@ -183,6 +183,11 @@ def test_the_compiled_step_gives_the_references_bits(default_config: HexstabConf
             np.testing.assert_array_equal(ref.twist, com.twist)
             np.testing.assert_array_equal(ref.widening(), com.widening())
             assert (ref.known, ref.stance_s) == (com.known, com.stance_s), k
-        ref.reset()
-        com.reset()
-        assert not com.known and not com.widening().any()
+        kept = com.widening().copy()
+        ref.reset(keep_allowance=True)  # a recovery: the gait resumes where it paused
+        com.reset(keep_allowance=True)
+        np.testing.assert_array_equal(com.widening(), kept)
+        np.testing.assert_array_equal(ref.widening(), kept)
+    ref.reset()
+    com.reset()
+    assert not com.known and not com.widening().any() and not ref.widening().any()

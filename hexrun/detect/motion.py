@@ -25,7 +25,7 @@ import numpy as np
 
 from hexrun.detect.contacts import HeightContacts
 from hexrun.detect.schedule import ContactSchedule
-from hexrun.kernels.motion import FRESH, KNOWN, N_FLOAT, N_INT, STANCE, T_FIT, VERSION
+from hexrun.kernels.motion import BASE, COUNT, FRESH, KNOWN, N_FLOAT, N_INT, STANCE, T_FIT, VERSION
 
 WINDOW = 0.25
 """[-] the twist is fitted over this fraction of the recorded cycle's stance (a quarter:
@@ -89,22 +89,27 @@ class MotionEstimate:
             self.update(0.0, c)
             self.reset()
 
-    def reset(self) -> None:
-        """Forget the motion (the robot left its gait: a recovery's path moves the feet)."""
+    def reset(self, *, keep_allowance: bool = False) -> None:
+        """Forget the motion (the robot left its gait: a recovery's path moves the feet);
+        with ``keep_allowance`` only the fit's samples and the stances are forgotten, each
+        leg's widening kept (the gait resumes where it paused: its feet go back to where
+        the motion had put them)."""
         n = self.n_legs
         self.contacts.reset()
         if self._step is not None:
-            self._arrays.reset(self._cycle_stance)
+            self._arrays.reset(self._cycle_stance, keep_allowance=keep_allowance)
         self._count = 0
         self._base = 0  # the count of the window's first sample
         self._was_down = [False] * n
         self._since = [math.inf] * n  # [s] when each foot last went down
         self._low_since = [math.inf] * n  # [s] ... became low among the supporting
-        self._held = [[0.0, 0.0] for _ in range(n)]  # [m] the widening of the stance before
-        self._current = [[0.0, 0.0] for _ in range(n)]  # [m] ... since the latest lift-off
         self._foothold = [[0.0, 0.0] for _ in range(n)]  # [m] each stance's landing bound
         self._travel = [[0.0, 0.0] for _ in range(n)]  # [m] ... and its travel since
         self._t_fit: float | None = None
+        if keep_allowance and getattr(self, "known", False):
+            return
+        self._held = [[0.0, 0.0] for _ in range(n)]  # [m] the widening of the stance before
+        self._current = [[0.0, 0.0] for _ in range(n)]  # [m] ... since the latest lift-off
         self._widening[:] = 0.0
         self._out: list[list[float]] = self._widening.tolist()
         self.twist[:] = 0.0
@@ -282,12 +287,18 @@ class _KernelState:
         self.landed = np.zeros(n, dtype=np.bool_)
         self.feet = np.zeros(n, dtype=np.int64)
 
-    def reset(self, stance_s: float) -> None:
-        self.fs[T_FIT], self.fs[STANCE] = math.nan, stance_s
-        self.ns[:] = 0
+    def reset(self, stance_s: float, *, keep_allowance: bool = False) -> None:
+        keep = keep_allowance and bool(self.ns[KNOWN])
+        self.fs[T_FIT] = math.nan
+        self.ns[COUNT] = self.ns[BASE] = 0
         self.ns[FRESH] = 1
         self.was_down[:] = False
         self.since[:] = math.inf
         self.low_since[:] = math.inf
-        for a in (self.held, self.current, self.foothold, self.travel):
-            a[:] = 0.0
+        self.foothold[:] = 0.0
+        self.travel[:] = 0.0
+        if not keep:
+            self.fs[STANCE] = stance_s
+            self.ns[KNOWN] = self.ns[VERSION] = 0
+            self.held[:] = 0.0
+            self.current[:] = 0.0

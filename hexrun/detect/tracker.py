@@ -10,6 +10,7 @@ the tip position" the paper names as the natural extension of its M_constr check
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import NamedTuple
 
@@ -82,8 +83,9 @@ class CycleTracker:
             phase is not locked, or a foot the schedule has supporting stands more than
             :data:`SWING` of the cycle's lift above the others and for a cycle period after
             (another gait walks, whose feet are down elsewhere in its phase), the supporting
-            feet are those the heights say (:data:`SETTLE_SAMPLES`), and the tracker is
-            armed after ``arm_samples`` samples of them.
+            feet are those the heights say (:data:`SETTLE_SAMPLES`, without the surplus
+            over the fewest the gait keeps down), and the tracker is armed after
+            ``arm_samples`` samples of them.
 
     Attributes:
         schedule: the cycle's contact schedule. phase: the phase estimate.
@@ -115,6 +117,7 @@ class CycleTracker:
         self._low_run = np.zeros(model.n_legs, dtype=np.int64)  # samples low in a row
         self._settled = np.zeros(model.n_legs, dtype=bool)
         self._heights_run = 0  # samples with the heights known since the reset
+        self._counts: collections.deque[tuple[float, int]] = collections.deque()
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
         self.rate_samples, self.arm_samples = int(rate_samples), int(arm_samples)
         self.sample_dt = self.phase.sample_dt
@@ -147,6 +150,7 @@ class CycleTracker:
         self.pairs.reset()
         self._low_run[:] = 0
         self._heights_run = 0
+        self._counts.clear()
         self._t_off = -math.inf
 
     def nearest(self, q: np.ndarray, *, everywhere: bool = False,
@@ -169,14 +173,36 @@ class CycleTracker:
             self._low_run += 1
             self._low_run *= low
             self._heights_run += 1
+            fewest = self._fewest_low(t, int(low.sum()))
             if not judging or self._off_cycle(t, down):  # another gait, or no phase
-                # the feet low among the supporting ones for SETTLE samples are judged
-                down = np.greater_equal(self._low_run, SETTLE_SAMPLES, out=self._settled)
+                down = self._settled_feet(fewest)
                 judging = True
                 armed = self._heights_run >= self.arm_samples
         step = self.pairs.update(t, tips, down, self.schedule.cycle_tips[idx], judging)
         return TrackVerdict(armed and bool(step.legs), step.legs, idx, step.travel,
                             step.speed, armed)
+
+    def _fewest_low(self, t: float, count: int) -> int:
+        """The fewest feet low among the supporting ones over the last cycle period, with
+        ``count`` low at ``t`` [s] (at least three): how many feet the gait keeps down."""
+        counts = self._counts
+        counts.append((t, count))
+        while counts and t - counts[0][0] > self.off_cycle_hold:
+            counts.popleft()
+        return max(min(c for _, c in counts), min(3, len(self._low_run)))
+
+    def _settled_feet(self, fewest: int) -> np.ndarray:
+        """(L,) the feet judged by their heights: low for :data:`SETTLE_SAMPLES` in a row,
+        without the surplus over the ``fewest`` the gait keeps down (the feet down longest,
+        which lift off next in a periodic gait, hand their load over and may slide while
+        they do: the rule the cycle's schedule applies to its double support)."""
+        settled = np.greater_equal(self._low_run, SETTLE_SAMPLES, out=self._settled)
+        surplus = int(settled.sum()) - fewest
+        if surplus > 0:
+            feet = np.flatnonzero(settled)
+            oldest = feet[np.argsort(-self._low_run[feet], kind="stable")[:surplus]]
+            settled[oldest] = False
+        return settled
 
     def _off_cycle(self, t: float, down: np.ndarray) -> bool:
         """The measured heights deny the cycle's contacts: a foot the schedule has supporting
