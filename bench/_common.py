@@ -27,6 +27,9 @@ RESULTS = REPO / "bench" / "results"  # the reference run's outputs (committed)
 OUT = REPO / "artifacts" / "bench"  # where a run writes by default (ignored by git)
 CONFIG = REPO / "configs" / "phantomx_tripod.toml"
 ARTEFACT = REPO / "artifacts" / "phantomx_tripod.h5"
+NO_WALL_CAP_S = 60.0
+"""[s] ``plan_budget_s`` of a run whose planning must not depend on the machine's load (a
+cap that never fires; each attempt is bounded by its ``plan_iterations``)."""
 
 ConfigArg = Annotated[Path, typer.Argument(
     metavar="CONFIG", help="The robot's config (default configs/phantomx_tripod.toml).",

@@ -1,29 +1,38 @@
-"""What a stabiliser call costs on this machine: the constants of the work-based compute model.
+"""What a stabiliser call costs on this machine, on each kernel path: the work compute model's.
 
-The experiment's compute-time model (``hexsim.control.controller.ComputeModel``, kind
-``work``) charges each call a fixed cost by kind (a joint sample, an IMU sample) and a
-planning attempt a fixed cost plus a cost per state the validity rule checked. This script
-measures them: it runs slip episodes of condition ``both`` (plate scenario, every leg, the
-tuning stream's first trial) with the stabiliser's calls timed, then takes the median of the calls
-without planning per kind, and fits the attempts' time (median of time minus a per-state
-slope, the slope by least absolute deviations over a grid). Run it on a quiet machine::
+The experiment's compute-time model (``hexsim.control.compute.ComputeModel``, kind ``work``)
+charges each call a fixed cost by kind (a joint sample, an IMU sample) and a call that plans
+a planning attempt's fixed cost plus a planning cost per state the validity rule checked,
+each call's cost times a factor drawn from the measured spread. This script measures them on
+both kernel paths (the runtime key ``kernels``: compiled, numpy), one after the other in one
+run: it runs slip episodes of condition ``both`` (plate scenario, every leg, the tuning
+stream's first ``--trials`` trials) with the stabiliser's calls timed by wall clock and its
+planning cap lifted; the medians of the calls without planning per kind; per attempt the
+planning time (the attempt event's ``plan_time_s``) over the states checked (median: the
+per-state cost) and the rest of the call beyond the kind's median (median: the fixed cost);
+and each call's time over the model's, by kind (joint, IMU, a call that plans), at the
+quantiles of ``SPREAD_LEVELS`` (the spreads, tails included). Run it on a quiet machine::
 
-    python bench/compute_cost.py [CONFIG ARTEFACT] [--out FOLDER]
+    python bench/compute_cost.py [CONFIG ARTEFACT] [--trials N] [--out FOLDER]
 
-It writes ``compute_cost.json`` (into ``artifacts/bench/`` by default); the defaults of
-``ComputeModel`` are its figures, rounded.
+It writes ``compute_cost.json`` (into ``artifacts/bench/`` by default); the ``[experiment]``
+costs of the config, and the defaults of ``ComputeModel``, are its ``compute_path``'s figures
+(``tests/test_compute_model.py`` checks they agree).
 """
 
 from __future__ import annotations
 
 import statistics
 import time
-from typing import Any
+from dataclasses import replace
+from typing import Annotated, Any
 
 import numpy as np
+import typer
 from _common import (
     ARTEFACT,
     CONFIG,
+    NO_WALL_CAP_S,
     OUT,
     ArtefactArg,
     ConfigArg,
@@ -33,29 +42,66 @@ from _common import (
     write_json,
 )
 
-import hexrun.stabiliser as stabiliser
 from hexrun.artefact.reader import load
-from hexrun.config import load_config
+from hexrun.config import RuntimeConfig, load_config
 from hexrun.model.robot import build_robot
+from hexrun.stabiliser import Decision, Stabiliser
+from hexsim.control.compute import COMPUTE_PATHS, SPREAD_LEVELS
 from hexsim.experiment import run_episode, setup_for
 from hexsim.experiment.scenario.draws import draw_trial
 
-CALLS: dict[str, list[tuple[float, int, int]]] = {"on_joints": [], "on_imu": []}
+Call = tuple[str, float, int, float]  # kind, wall time [s], states checked (-1: no plan), plan [s]
 
 
-def _timed(name: str) -> Any:
-    real = getattr(stabiliser.Stabiliser, name)
+class _Timed(Stabiliser):
+    """hexrun's stabiliser with its sensor calls timed (wall clock) into ``calls``."""
 
-    def call(self: stabiliser.Stabiliser, *args: Any) -> Any:
+    calls: list[Call]
+
+    def _timed(self, kind: str, call: Any, *args: Any) -> Decision:
         before = self.log.counts["attempt"]
         t0 = time.perf_counter()
-        d = real(self, *args)
+        d = call(*args)
         dt = time.perf_counter() - t0
-        attempted = self.log.counts["attempt"] > before
-        states = int(self.log.last["attempt"].get("states_checked", 0)) if attempted else -1
-        CALLS[name].append((dt, int(attempted), states))
+        if self.log.counts["attempt"] > before:
+            last = self.log.last["attempt"]
+            self.calls.append((kind, dt, int(last.get("states_checked", 0)),
+                               float(last.get("plan_time_s", 0.0))))
+        else:
+            self.calls.append((kind, dt, -1, 0.0))
         return d
-    return call
+
+    def on_joints(self, t: float, q: Any) -> Decision:
+        return self._timed("joint", super().on_joints, t, q)
+
+    def on_imu(self, t: float, quat: Any) -> Decision:
+        return self._timed("imu", super().on_imu, t, quat)
+
+
+def _quantiles(x: np.ndarray) -> list[float]:
+    return [float(v) for v in np.quantile(x, SPREAD_LEVELS)] if len(x) else []
+
+
+def costs(calls: list[Call]) -> dict[str, Any]:
+    """The model's constants and spreads from the timed calls."""
+    base = {k: statistics.median(dt for kind, dt, s, _ in calls if kind == k and s < 0)
+            for k in ("joint", "imu")}
+    plain = {k: np.array([dt / base[kind] for kind, dt, s, _ in calls if s < 0 and kind == k])
+             for k in base}
+    att = [(base[kind], dt, s, plan) for kind, dt, s, plan in calls if s >= 0]
+    per_state = statistics.median(plan / s for _, _, s, plan in att if s > 0)
+    fixed = statistics.median(dt - b - plan for b, dt, _, plan in att)
+    ratio = np.array([dt / (b + fixed + per_state * s) for b, dt, s, _ in att])
+    times = np.array([dt for _, dt, _, _ in att])
+    return {"joint_call_us": base["joint"] * 1e6, "imu_call_us": base["imu"] * 1e6,
+            "attempt_us": fixed * 1e6, "state_us": per_state * 1e6,
+            "joint_spread": _quantiles(plain["joint"]), "imu_spread": _quantiles(plain["imu"]),
+            "attempt_spread": _quantiles(ratio),
+            "attempts": len(att), "states_checked_median": float(np.median([a[2] for a in att])),
+            "attempt_call_ms": {"median": float(np.median(times)) * 1e3,
+                                "p99": float(np.quantile(times, 0.99)) * 1e3,
+                                "max": float(times.max()) * 1e3},
+            "calls": {k: sum(1 for c in calls if c[0] == k) for k in ("joint", "imu")}}
 
 
 app = bench_app(__doc__)
@@ -63,34 +109,36 @@ app = bench_app(__doc__)
 
 @app.command()
 def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
-         out_folder: OutOption = OUT) -> None:
+         out_folder: OutOption = OUT,
+         trials: Annotated[int, typer.Option(min=1, help="Trials per leg and path.")] = 8
+         ) -> None:
     config = load_config(config_path)
     setup = setup_for(config, build_robot(config), load(artefact)).with_footholds()
-    for name in CALLS:
-        setattr(stabiliser.Stabiliser, name, _timed(name))
     legs = setup.robot.model.leg_names
-    for i, leg in enumerate(legs):
-        run_episode(setup, draw_trial("tuning", 1, i, 0, leg, "both", setup.scale.stride,
-                                      setup.scenario))
-    plain = {name: statistics.median(dt for dt, a, _ in v if not a) for name, v in CALLS.items()}
-    att = np.array([(dt, s) for v in CALLS.values() for dt, a, s in v if a], dtype=float)
-    best = (np.inf, 0.0, 0.0)
-    for slope in np.linspace(0.0, 20e-6, 201):  # least absolute deviations, by grid
-        rest = att[:, 0] - slope * att[:, 1]
-        base = float(np.median(rest))
-        err = float(np.sum(np.abs(rest - base)))
-        if err < best[0]:
-            best = (err, base, float(slope))
-    _, fixed, per_state = best
-    fixed -= plain["on_joints"]  # the attempt's own cost, beyond the call it is part of
+    paths: dict[str, Any] = {}
+    for path in COMPUTE_PATHS:
+        calls: list[Call] = []
+
+        def timed(cache: Any, runtime: RuntimeConfig, *, clock: Any = None,
+                  kernels: str = path, calls: list[Call] = calls) -> Stabiliser:
+            stab = _Timed(cache, replace(runtime, kernels=kernels, plan_budget=NO_WALL_CAP_S))
+            stab.calls = calls  # wall time: the modelled clock is what is being measured
+            return stab
+
+        timed(setup.cache, config.runtime).close()  # compile (or load) the kernels first
+        calls.clear()
+        for trial in range(trials):
+            for i, leg in enumerate(legs):
+                run_episode(setup, draw_trial("tuning", 1, i, trial, leg, "both",
+                                              setup.scale.stride, setup.scenario),
+                            make_stabiliser=timed)
+        paths[path] = r = costs(calls)
+        print(f"{path}: joint call {r['joint_call_us']:.0f} us, IMU call "
+              f"{r['imu_call_us']:.0f} us, attempt {r['attempt_us']:.0f} us + "
+              f"{r['state_us']:.2f} us/state ({r['attempts']} attempts; spread "
+              f"{r['attempt_spread'][0]:.2f}-{r['attempt_spread'][-1]:.2f})")
     out = {"what": __doc__.split("\n\n")[1].replace("\n", " "), "machine": machine(),
-           "joint_call_us": plain["on_joints"] * 1e6, "imu_call_us": plain["on_imu"] * 1e6,
-           "attempt_us": fixed * 1e6, "state_us": per_state * 1e6, "attempts": len(att),
-           "states_checked_median": float(np.median(att[:, 1])) if len(att) else 0.0,
-           "calls": {k: len(v) for k, v in CALLS.items()}}
-    print(f"joint call {out['joint_call_us']:.0f} us, IMU call {out['imu_call_us']:.0f} us, "
-          f"attempt {out['attempt_us']:.0f} us + {out['state_us']:.2f} us/state "
-          f"({len(att)} attempts)")
+           "levels": list(SPREAD_LEVELS), "trials": trials, "paths": paths}
     print(f"-> {write_json(out_folder, 'compute_cost.json', out)}")
 
 

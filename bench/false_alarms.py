@@ -32,6 +32,7 @@ import typer
 from _common import (
     ARTEFACT,
     CONFIG,
+    NO_WALL_CAP_S,
     OUT,
     ArtefactArg,
     ConfigArg,
@@ -65,7 +66,6 @@ STRAIGHT_S, CORNER_S, RANDOM_S = 12.0, 6.0, 24.0
 SLIP_AT_S, SLIP_RUN_S = 4.0, 7.0
 GIVE_UP_S = 15.0  # a recovery not resumed by then: the operator steps in
 REACT_S = 1e-3  # the gait continues this long after ``resume``
-NO_WALL_CAP_S = 60.0
 _WORK: dict[str, Any] = {}
 
 

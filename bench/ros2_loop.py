@@ -5,7 +5,8 @@ hexrun's stabiliser in process (as ``hexcache experiment``), and with hexrun's R
 started as a process and every sensor sample sent to it over Fast DDS
 (``hexsim.ros2.remote.RemoteFactory``: lockstep, so the node takes the samples in order; the
 executor's path-done reports on the node's ``path_done_topic``; the decisions take effect
-under the same compute-time model). It compares the detections (t_detect, within one joint
+under the same compute-time model; the node plans by its own wall clock, so both runs plan
+with the cap lifted, ``NO_WALL_CAP_S``). It compares the detections (t_detect, within one joint
 period), the recoveries (planning attempts, executed paths, t_rec), writes the live run's
 streams as an MCAP bag with rosbags and replays it (``hexcache replay``'s function) against
 the node's own event log, and reports the message-to-status latency over DDS (publishing a
@@ -30,6 +31,7 @@ import typer
 from _common import (
     ARTEFACT,
     CONFIG,
+    NO_WALL_CAP_S,
     OUT,
     ArtefactArg,
     ConfigArg,
@@ -43,7 +45,6 @@ from hexcache.bags.replay import ReplayOptions, replay_bag
 from hexrun.artefact.reader import load
 from hexrun.config import load_config
 from hexrun.model.robot import build_robot
-from hexsim.control.controller import SIM_PLAN_BUDGET
 from hexsim.experiment import Protocol, run_episode, setup_for
 from hexsim.io.bag import bag_name, write_run_bag
 from hexsim.ros2.remote import RemoteFactory, WarmedFactory, close_all
@@ -72,7 +73,8 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
          trials: Annotated[int, typer.Option(min=1, help="Trials 0 .. N-1.")] = 3,
          leg: Annotated[str, typer.Option(help="The leg on the plate (default: the "
                                           "config's first).")] = "") -> None:
-    config = load_config(config_path)
+    config = load_config(config_path)  # no cap: the node's clock is not the board's
+    config = replace(config, runtime=replace(config.runtime, plan_budget=NO_WALL_CAP_S))
     setup = setup_for(config, build_robot(config), load(artefact)).with_footholds()
     leg = leg or config.robot.legs[0]
     period = 1.0 / setup.sensors.joint_rate
@@ -99,7 +101,7 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
                       if key not in planned]
         bag = write_run_bag(work / f"trial{k}" / bag_name("live", "mcap"), "mcap",
                             live.streams or [], setup.robot.model.joint_names)
-        runtime = replace(config.runtime, seed=trial.seed, plan_budget=SIM_PLAN_BUDGET)
+        runtime = replace(config.runtime, seed=trial.seed)
         replay = replay_bag(setup.cache, runtime, bag, work / f"trial{k}" / "replay",
                             ReplayOptions(plot=False))
         replayed = [json.loads(line) for line in (work / f"trial{k}" / "replay" /

@@ -35,6 +35,7 @@ from hexrun.geometry import quaternion_from_roll_pitch
 from hexrun.model.constraints import ConstraintMap
 from hexrun.model.support import SupportPredictor
 from hexrun.recovery.attempt import RecoveryAttempts
+from hexrun.recovery.clock import Clock, clock_or_default
 from hexrun.recovery.effort import RecoveryEffort
 from hexrun.recovery.state import RecoveryState
 from hexrun.recovery.walk import CandidateWalk
@@ -73,6 +74,10 @@ class Stabiliser:
         constraints: the constraint map of the robot's config (``build_robot(config).cmap``);
             the artefact's constraints must match it (:mod:`hexrun.artefact.compat`). None: only the
             mode is checked.
+        clock: what recovery is timed by -- the planning cap ``plan_budget_s``, the
+            attempts' reported times: a callable returning seconds (None:
+            :func:`time.perf_counter`, the robot's wall time); a simulator passes a modelled
+            board's (:mod:`hexrun.recovery.clock`, docs/runtime.md "The planning clock").
 
     Raises:
         ConstraintMismatchError: the artefact was built for other constraints (and
@@ -81,9 +86,11 @@ class Stabiliser:
     """
 
     def __init__(self, cache: StableCache, config: RuntimeConfig | None = None, *,
-                 log: EventLog | None = None, constraints: ConstraintMap | None = None) -> None:
+                 log: EventLog | None = None, constraints: ConstraintMap | None = None,
+                 clock: Clock | None = None) -> None:
         self.cache = cache
         self.config = cfg = config or RuntimeConfig()
+        self.clock = clock_or_default(clock)
         cloud = runtime_cloud(cache, cfg, constraints)
         self.log = log or EventLog()
         self.cmap, self.points, self.index, self.notes = cloud
@@ -96,7 +103,7 @@ class Stabiliser:
         plan_cmap = self.cmap.with_margin(0.0)
         self._effort = RecoveryEffort(cfg, plan_cmap, cache.check_step)
         self._attempts = RecoveryAttempts(cache.model, self.cmap, plan_cmap, cache.check_step,
-                                          walk, self._effort, cfg, self.log)
+                                          walk, self._effort, cfg, self.log, self.clock)
         self._tracker = CycleTracker(
             cache.model, cache.cycle_q, travel_limit=cfg.track_travel,
             speed_limit=cfg.track_speed, rate_samples=cfg.track_rate_samples,

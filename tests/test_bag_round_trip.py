@@ -17,12 +17,12 @@ from hexcache.bags.replay import ReplayOptions, replay_bag
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
 from hexrun.model.robot import Robot
-from hexsim.control.controller import SIM_PLAN_BUDGET
 from hexsim.experiment import Episode, Setup, Trial, run_episode
 from hexsim.experiment.scenario.legs import quick_legs
 from hexsim.io.bag import bag_name, write_run_bag
 
 SEED = 1000
+UNCAPPED = 30.0  # [s] a planning cap that never fires: the replay plans by wall time
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +44,9 @@ def test_replaying_a_simulated_slip_gives_the_closed_loop_detections(
     assert ep.streams is not None
     bag = write_run_bag(tmp_path / bag_name("slip", fmt), fmt, ep.streams,
                         setup.robot.model.joint_names)
-    # as the controller ran it: its planning cap (SIM_PLAN_BUDGET) never fires, so that the
-    # replay does not depend on the machine's load either
-    runtime = replace(setup.config.runtime, mode="both", seed=SEED, plan_budget=SIM_PLAN_BUDGET)
+    # the controller planned by the modelled board's clock (its cap did not fire: asserted
+    # below); the replay plans by wall time, so its cap is lifted, not to depend on the load
+    runtime = replace(setup.config.runtime, mode="both", seed=SEED, plan_budget=UNCAPPED)
     report = replay_bag(setup.cache, runtime, bag, tmp_path / "replay",
                         ReplayOptions(plot=False))
     s = report.summary

@@ -518,10 +518,13 @@ def test_with_the_stabiliser_the_pid_levels_about_its_ground_estimate(setup: Set
     assert abs(posing["both+pid"]) < 0.1 * posing["pid"]
 
 
-def test_the_work_model_lifts_the_wall_time_cap(setup: Setup) -> None:
-    """Runs must not depend on the workstation's load: under the work model the planning
-    cap (wall time) is lifted, under the measured model it is the robot's."""
-    from hexsim.control.controller import SIM_PLAN_BUDGET
+def test_the_work_model_plans_by_the_boards_clock(setup: Setup) -> None:
+    """Runs must not depend on the workstation's load: under the work model the stabiliser
+    plans by the modelled board's clock, with the robot's planning cap; under the measured
+    model by wall time."""
+    import time
+
+    from hexsim.control.compute import BoardTime
 
     q0 = setup.gait.q(0.0)
     work = Controller(setup.robot, setup.cache, setup.config.runtime, "both", 1000,
@@ -529,10 +532,11 @@ def test_the_work_model_lifts_the_wall_time_cap(setup: Setup) -> None:
     measured = Controller(setup.robot, setup.cache, setup.config.runtime, "both", 1000,
                           pid=setup.pid, compute=ComputeModel(kind="measured"), q_stand=q0)
     assert work.stab is not None and measured.stab is not None
-    assert work.stab.config.plan_budget == SIM_PLAN_BUDGET
-    assert measured.stab.config.plan_budget == setup.config.runtime.plan_budget
-    work.close()
-    measured.close()
+    assert isinstance(work.board, BoardTime) and work.stab.clock is work.board
+    assert measured.board is None and measured.stab.clock is time.perf_counter
+    for loop in (work, measured):
+        assert loop.stab.config.plan_budget == setup.config.runtime.plan_budget
+        loop.close()
 
 
 def _cond(**kw: float) -> dict[str, float]:

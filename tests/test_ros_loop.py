@@ -17,7 +17,6 @@ from hexcache.bags.replay import ReplayOptions, replay_bag
 from hexrun.artefact.reader import load
 from hexrun.config import HexstabConfig
 from hexrun.model.robot import Robot
-from hexsim.control.controller import SIM_PLAN_BUDGET
 from hexsim.experiment import Setup, Trial, run_episode
 from hexsim.experiment.scenario.legs import quick_legs
 from hexsim.io.bag import bag_name, write_run_bag
@@ -26,6 +25,7 @@ from hexsim.ros2.remote import RemoteFactory, WarmedFactory, close_all
 require_rclpy()
 
 SEED = 1000
+UNCAPPED = 30.0  # [s] a planning cap that never fires: the node plans by its own wall clock
 KEEP = ("detected", "attempt", "executed", "still_critical", "resumed", "gave_up")
 
 
@@ -37,7 +37,9 @@ def _key(events: list[dict]) -> list[tuple[str, float]]:
 def test_a_plate_slip_over_ros2_recovers_as_in_process(
         default_config: HexstabConfig, robot: Robot, runtime_artefact: Path,
         default_toml_path: Path, tmp_path: Path) -> None:
-    setup = Setup(default_config, robot, load(runtime_artefact)).with_footholds()
+    config = replace(default_config, runtime=replace(default_config.runtime,
+                                                     plan_budget=UNCAPPED))
+    setup = Setup(config, robot, load(runtime_artefact)).with_footholds()
     trial = Trial(quick_legs(robot, default_config.gait)[0], "both", seed=SEED)
     factory = RemoteFactory(runtime_artefact, default_toml_path, tmp_path / "ros2")
     try:
@@ -63,7 +65,7 @@ def test_a_plate_slip_over_ros2_recovers_as_in_process(
     # the live loop's streams as a bag: the replay makes the node's decisions
     bag = write_run_bag(tmp_path / bag_name("live", "mcap"), "mcap", live.streams or [],
                         robot.model.joint_names)
-    runtime = replace(default_config.runtime, seed=SEED, plan_budget=SIM_PLAN_BUDGET)
+    runtime = replace(config.runtime, seed=SEED)
     report = replay_bag(setup.cache, runtime, bag, tmp_path / "replay",
                         ReplayOptions(plot=False))
     replayed = [json.loads(line) for line in report.files["events"].read_text().splitlines()]

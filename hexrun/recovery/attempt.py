@@ -4,12 +4,12 @@ Each call of :meth:`RecoveryAttempts.next` takes the next candidate c_stable of 
 (:mod:`hexrun.recovery.walk`), builds the recovery problem from c_current to it, plans, and
 densifies, times and (with compliant servos) compensates the path; a failure of any step is a
 ``hold`` and the next call tries the next candidate. Every attempt is logged (``attempt``) and
-reported in the decision (:class:`~hexrun.decision.AttemptReport`).
+reported in the decision (:class:`~hexrun.decision.AttemptReport`). Its times come from the
+stabiliser's clock (:mod:`hexrun.recovery.clock`).
 """
 
 from __future__ import annotations
 
-import time
 from typing import NamedTuple
 
 import numpy as np
@@ -19,6 +19,7 @@ from hexrun.decision import AttemptReport, Decision, Kind
 from hexrun.events import EventLog
 from hexrun.model.constraints import ConstraintMap
 from hexrun.model.kinematics import HexapodModel
+from hexrun.recovery.clock import Clock
 from hexrun.recovery.deflection import compensated
 from hexrun.recovery.effort import RecoveryEffort
 from hexrun.recovery.ompl_planner import RecoveryPlanner
@@ -42,7 +43,8 @@ class RecoveryAttempts:
             for the deflection model). plan_cmap: the constraint map recoveries are planned
             with (no stability margin). check_step: the edge-check step [rad].
         walk: the candidates. effort: the recovery's counters. config: run-time parameters.
-        log: the event log.
+        log: the event log. clock: what the attempts and the planning cap are timed by
+            (seconds; None: :func:`time.perf_counter`; :mod:`hexrun.recovery.clock`).
 
     Attributes:
         planner: the OMPL planner. plan_id: the id of the newest plan (0: none yet).
@@ -50,7 +52,7 @@ class RecoveryAttempts:
 
     def __init__(self, model: HexapodModel, cmap: ConstraintMap, plan_cmap: ConstraintMap,
                  check_step: float, walk: CandidateWalk, effort: RecoveryEffort,
-                 config: RuntimeConfig, log: EventLog) -> None:
+                 config: RuntimeConfig, log: EventLog, clock: Clock | None = None) -> None:
         self.model, self.cmap, self.plan_cmap = model, cmap, plan_cmap
         self.check_step, self.walk, self.effort = check_step, walk, effort
         self.config, self.log = config, log
@@ -58,7 +60,8 @@ class RecoveryAttempts:
                                        straight_line_first=config.straight_line_first,
                                        max_iterations=config.plan_iterations,
                                        shortcut_steps=config.shortcut_steps,
-                                       kernels=config.kernels)
+                                       kernels=config.kernels, clock=clock)
+        self.clock = self.planner.clock
         self.plan_id = 0
         self._no_candidate = False  # "no_candidate" was logged for this detection
 
@@ -83,7 +86,7 @@ class RecoveryAttempts:
                 self._no_candidate = True
             return Decision(Kind.HOLD, t, reason=reason)
         self._no_candidate = False
-        t0 = time.perf_counter()
+        t0 = self.clock()
         fields: dict[str, object] = {"attempt": self.effort.attempts + 1,
                                      "set_age": candidate.set_age,
                                      "member": candidate.member,
@@ -94,7 +97,7 @@ class RecoveryAttempts:
             effort = self.effort
             if effort.attempts < fields["attempt"]:  # type: ignore[operator]
                 effort.attempt(np.zeros(2))  # the problem could not be built
-            fields.update(status="error", plan_time_s=time.perf_counter() - t0)
+            fields.update(status="error", plan_time_s=self.clock() - t0)
             self.log.emit(t, "attempt", **fields, message=f"{type(exc).__name__}: {exc}")
             return Decision(Kind.HOLD, t, reason=f"attempt {effort.attempts}: error",
                             attempt=self._report(fields))
@@ -105,7 +108,7 @@ class RecoveryAttempts:
         self.plan_id += 1
         self.log.emit(t, "attempt", **fields, path_states=len(path),
                       path_length_rad=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
-                      duration_s=float(times[-1]), call_time_s=time.perf_counter() - t0)
+                      duration_s=float(times[-1]), call_time_s=self.clock() - t0)
         return Decision(Kind.RECOVER, t, path=path, times=times, command=command,
                         plan_id=self.plan_id, reason=f"attempt {self.effort.attempts}",
                         attempt=self._report(fields))

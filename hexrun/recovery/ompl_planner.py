@@ -6,15 +6,15 @@ an RRTConnect and a PathSimplifier) and reuses them for every query, so memory i
 over hours; the callbacks see only numpy data (:class:`Query`). A query does a fixed amount
 of work -- the straight segment, at most ``max_iterations`` RRT-Connect iterations,
 ``shortcut_steps`` shortcut attempts -- so the same queries give the same paths whatever the
-machine's load; the wall-time budget is only a hard cap, and a result says when it fired
-(``capped``). Details: docs/runtime.md ("Planning").
+machine's load; the time budget is only a hard cap, read from an injectable clock (wall
+time by default, a modelled board's in a simulator: :mod:`hexrun.recovery.clock`), and a
+result says when it fired (``capped``). Details: docs/runtime.md ("Planning").
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
-import time
 import weakref
 from collections.abc import Callable
 from typing import Any
@@ -26,6 +26,7 @@ from ompl import util as ou
 
 from hexrun.model.constraints import ConstraintMap
 from hexrun.recovery.checks import checks_for
+from hexrun.recovery.clock import Clock
 from hexrun.recovery.problem import RecoveryProblem, edge_states, path_states
 from hexrun.recovery.query import PlanResult, Query, check_inputs
 
@@ -143,12 +144,16 @@ class RecoveryPlanner:
         kernels: the validity rule's path, the runtime key ``kernels``: "auto" (compiled
             when numba imports), "numpy" (the reference) or "compiled"
             (:mod:`hexrun.recovery.checks`); the same decisions either way.
+        clock: what every time of a query is read from, the cap's included (seconds; None:
+            :func:`time.perf_counter`; see :mod:`hexrun.recovery.clock`). RRT-Connect stops
+            through a termination condition that reads it, never by OMPL's own wall time.
     """
 
     def __init__(self, cmap: ConstraintMap, *, seed: int = 0, range_: float = DEFAULT_RANGE,
                  straight_line_first: bool = True, deferred_state_check: bool = True,
                  max_iterations: int = DEFAULT_MAX_ITERATIONS,
-                 shortcut_steps: int = DEFAULT_SHORTCUT_STEPS, kernels: str = "auto") -> None:
+                 shortcut_steps: int = DEFAULT_SHORTCUT_STEPS, kernels: str = "auto",
+                 clock: Clock | None = None) -> None:
         self.checks = checks_for(cmap, kernels)  # first: a ConfigError leaves nothing open
         self.ompl_seed = seed_ompl(seed)
         model = cmap.model
@@ -156,7 +161,8 @@ class RecoveryPlanner:
         self.straight_line_first = bool(straight_line_first)
         self.max_iterations = int(max_iterations)
         self.shortcut_steps = int(shortcut_steps)
-        self._query = Query(cmap, self.checks)
+        self._query = Query(cmap, self.checks, clock)
+        self.clock = self._query.clock
         self._space = _space(model.lower, model.upper)
         self._si = ob.SpaceInformation(self._space)
         self._si.setStateValidityChecker(
@@ -177,20 +183,22 @@ class RecoveryPlanner:
 
     # ------------------------------------------------------------------ queries
     def plan(self, problem: RecoveryProblem, budget_s: float) -> PlanResult:
-        """Plan from ``problem.start`` to ``problem.goal`` within ``budget_s`` [s].
+        """Plan from ``problem.start`` to ``problem.goal`` within ``budget_s`` [s] by the
+        planner's clock.
 
         Never raises an Exception; see :class:`PlanResult` for the statuses.
         """
-        t0 = time.perf_counter()
+        clock = self.clock
+        t0 = clock()
         try:
             if self._closed:
-                return PlanResult("error", None, time.perf_counter() - t0, 0, "planner closed")
+                return PlanResult("error", None, clock() - t0, 0, "planner closed")
             bad = check_inputs(problem, self.nq, budget_s)
             if bad:
-                return PlanResult("error", None, time.perf_counter() - t0, 0, bad)
+                return PlanResult("error", None, clock() - t0, 0, bad)
             return self._plan(problem, float(budget_s), t0)
         except Exception as exc:
-            return PlanResult("error", None, time.perf_counter() - t0, self._query.states,
+            return PlanResult("error", None, clock() - t0, self._query.states,
                               f"{type(exc).__name__}: {exc}")
         finally:
             self._release()
@@ -203,7 +211,7 @@ class RecoveryPlanner:
         def result(status: str, path: np.ndarray | None, message: str) -> PlanResult:
             if query.capped:
                 message += f" (the {budget * 1e3:.1f} ms cap fired)"
-            return PlanResult(status, path, time.perf_counter() - t0, query.states, message,
+            return PlanResult(status, path, self.clock() - t0, query.states, message,
                               query.iterations, query.capped)
 
         line = edge_states(problem.start, problem.goal, problem.check_step)
@@ -223,7 +231,7 @@ class RecoveryPlanner:
         self._start[0:nq] = problem.start.tolist()
         self._goal[0:nq] = problem.goal.tolist()
         self._pdef.setStartAndGoalStates(self._start, self._goal)
-        ptc = ob.PlannerTerminationCondition(query.stop)  # inline: no thread
+        ptc = ob.PlannerTerminationCondition(query.stop)  # inline: no thread; our clock
         status = _status_of(self._planner.solve(ptc))
         del ptc
         if query.error is not None:

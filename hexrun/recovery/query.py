@@ -3,19 +3,20 @@
 :class:`Query` holds the numpy problem and the constraint map for the adapter's callbacks
 (never an OMPL object: see :mod:`hexrun.recovery.ompl_planner`), counts the work (states,
 motions, iterations), and enforces the hard wall-time cap: it learns what a validity call
-costs and refuses, once the cap would be passed, every further check (``capped``).
+costs and refuses, once the cap would be passed, every further check (``capped``). Every
+time is read from the planner's clock (:mod:`hexrun.recovery.clock`).
 """
 
 from __future__ import annotations
 
 import math
-import time
 from typing import NamedTuple
 
 import numpy as np
 
 from hexrun.model.constraints import ConstraintMap
 from hexrun.recovery.checks import Checks, NumpyChecks
+from hexrun.recovery.clock import Clock, charger, clock_or_default
 from hexrun.recovery.problem import RecoveryProblem, edge_steps
 
 STATUSES = ("solved", "no_path", "timeout", "start_invalid", "goal_invalid", "error")
@@ -29,13 +30,13 @@ class PlanResult(NamedTuple):
             (the hard cap fired before a path); "start_invalid", "goal_invalid", "error".
         path: (m, nq) float64 [rad] from exactly ``problem.start`` to exactly
             ``problem.goal`` (m >= 2) when solved, else None.
-        plan_time: wall time of the call [s].
+        plan_time: duration of the call by the planner's clock (wall time by default) [s].
         states_checked: configurations evaluated by the validity rule.
         message: human-readable detail; when solved, how ("straight segment" or
             "RRT-Connect, <k> vertices").
         iterations: RRT-Connect iterations run (0 for the straight segment).
-        capped: the wall-time cap fired: the work was cut short, so this result, unlike
-            every other, may depend on the machine's load.
+        capped: the time cap fired: the work was cut short, so this result, unlike every
+            other, may depend on the machine's load (with a wall clock).
     """
 
     status: str
@@ -52,17 +53,23 @@ class Query:
 
     It also learns what a validity call costs (``fixed_s + n * per_state_s`` for n states,
     running averages kept across queries) so that a check that would end after the deadline
-    is refused before it starts.
+    is refused before it starts. Times come from ``clock`` (see :mod:`hexrun.recovery.clock`;
+    a clock with ``charge`` is told the states of every validity call before its end is
+    read).
     """
 
-    __slots__ = ("capped", "checks", "cmap", "deadline", "error", "fixed_s", "iterations",
-                 "max_iterations", "motions", "per_state_s", "problem", "states")
+    __slots__ = ("_charge", "capped", "checks", "clock", "cmap", "deadline", "error",
+                 "fixed_s", "iterations", "max_iterations", "motions", "per_state_s",
+                 "problem", "states")
 
-    def __init__(self, cmap: ConstraintMap, checks: Checks | None = None) -> None:
+    def __init__(self, cmap: ConstraintMap, checks: Checks | None = None,
+                 clock: Clock | None = None) -> None:
         self.cmap: ConstraintMap | None = cmap
         self.checks: Checks | None = NumpyChecks(cmap) if checks is None else checks
+        self.clock = clock_or_default(clock)
+        self._charge = charger(self.clock)
         self.problem: RecoveryProblem | None = None
-        self.deadline = 0.0  # perf_counter() time after which no check may end [s]
+        self.deadline = 0.0  # clock() time after which no check may end [s]
         self.states = 0
         self.motions = 0
         self.iterations = 0
@@ -83,7 +90,7 @@ class Query:
         are spent, a check failed, or the hard cap fired. Counts the iterations begun."""
         if self.iterations >= self.max_iterations or self.error is not None or self.capped:
             return True
-        if time.perf_counter() > self.deadline:
+        if self.clock() > self.deadline:
             self.capped = True
             return True
         self.iterations += 1
@@ -93,8 +100,12 @@ class Query:
         """Expected duration of a validity call on n states [s]."""
         return self.fixed_s + n * self.per_state_s
 
-    def _learn(self, n: int, dt: float) -> None:
-        """Count a validity call on n states that took dt [s] and update the cost model."""
+    def _learn(self, n: int, t0: float) -> None:
+        """Count a validity call on n states begun at clock time t0 [s] (a charged clock is
+        told the n states first) and update the cost model."""
+        if self._charge is not None:
+            self._charge(n)
+        dt = self.clock() - t0
         self.states += n
         if n <= 4:  # ~ the fixed cost
             self.fixed_s += 0.2 * (dt - self.fixed_s)
@@ -104,9 +115,9 @@ class Query:
 
     def validity(self, Q: np.ndarray) -> np.ndarray:
         """The validity rule on Q (n, nq), timed (updates the cost model) and counted."""
-        t0 = time.perf_counter()
+        t0 = self.clock()
         ok = self.checks.states(self.problem, Q)  # type: ignore[union-attr,arg-type]
-        self._learn(len(Q), time.perf_counter() - t0)
+        self._learn(len(Q), t0)
         return ok
 
     def _refused(self, n: int) -> bool:
@@ -114,7 +125,7 @@ class Query:
         end after the hard deadline (``capped``)."""
         if self.error is not None or self.capped:
             return True
-        if time.perf_counter() + self.cost(n) > self.deadline:
+        if self.clock() + self.cost(n) > self.deadline:
             self.capped = True
             return True
         return False
@@ -125,9 +136,9 @@ class Query:
         if self._refused(len(Q)):
             return False
         try:
-            t0 = time.perf_counter()
+            t0 = self.clock()
             ok = self.checks.all_states(self.problem, Q)  # type: ignore[union-attr,arg-type]
-            self._learn(len(Q), time.perf_counter() - t0)
+            self._learn(len(Q), t0)
             return ok
         except Exception as exc:  # reported by plan(); never let it cross into C++
             self.error = exc
@@ -145,9 +156,9 @@ class Query:
         if self._refused(n + 1):
             return False
         try:
-            t0 = time.perf_counter()
+            t0 = self.clock()
             ok = self.checks.edge(self.problem, a, b, n)  # type: ignore[union-attr,arg-type]
-            self._learn(n + 1, time.perf_counter() - t0)
+            self._learn(n + 1, t0)
             return ok
         except Exception as exc:  # reported by plan(); never let it cross into C++
             self.error = exc

@@ -7,13 +7,13 @@ walks, hexstab takes over on a detection and hands back when the gait walks agai
 nothing (``none``) -- and feeds it the sensor samples. Stabiliser decisions go to the
 :class:`~hexsim.control.executor.GaitExecutor`.
 
-Compute-time model (:class:`ComputeModel`): the robot's computer handles one call after
-another. A call starts when its sample has arrived and the previous call has finished; it
-lasts its cost times ``scale``; its decision takes effect at the first servo tick after it
-ends. The cost is, by default, a deterministic function of the work the call did (a sensor
-call's fixed cost, plus for a planning attempt a fixed cost and a cost per state the
-validity rule checked), so a run gives the same bits whatever the machine's load; or the
-call's measured wall time.
+Compute-time model (:mod:`hexsim.control.compute`): the robot's computer handles one call
+after another. A call starts when its sample has arrived and the previous call has finished;
+it lasts its modelled cost (``work``: by the work the call did, each call's factor drawn
+from the measured spread, seeded; or its measured wall time); its decision takes effect at
+the first servo tick after it ends. Under ``work`` the stabiliser plans by the modelled
+board's clock (:class:`~hexsim.control.compute.BoardTime`), so its planning cap fires where
+the board's would, and a run gives the same bits whatever the machine's load.
 
 It also keeps, for the metrics only, the recoveries (a "detected" event the executor acted
 on, to the tick at which the gait continued) and a passive monitor: the first joint sample,
@@ -26,20 +26,21 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from hexrun.artefact.cache import StableCache
 from hexrun.config import RuntimeConfig
-from hexrun.config.param import STRING, check_params, param, params_of
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexrun.stabiliser import Decision, Kind, Mode, Stabiliser
+from hexsim.control.compute import COMPUTE_MODELS as COMPUTE_MODELS
+from hexsim.control.compute import COMPUTE_PARAMS as COMPUTE_PARAMS
+from hexsim.control.compute import BoardTime, ComputeModel
 from hexsim.control.executor import ExecutorMode, GaitExecutor
 from hexsim.control.pid import LevellingPid, PidConfig
-from hexsim.units import US
 from hexsim.world.sensors import ImuSample, JointSample
 
 CONDITIONS = ("none", "orientation", "tips", "both", "pid", "both+pid")
@@ -51,41 +52,6 @@ STABILISER_MODES = {"orientation": "orientation", "tips": "tips", "both": "both"
 STABILISER_CONDITIONS = tuple(STABILISER_MODES)
 PID_CONDITIONS = ("pid", "both+pid")
 """Conditions in which the levelling PID poses the body while the gait walks."""
-SIM_PLAN_BUDGET = 60.0
-"""[s] ``plan_budget_s`` of the simulated robot under the ``work`` compute model. The
-robot's cap is wall time, so on a busy workstation it fires now and then and the run
-depends on the load; lifted, an attempt is bounded by its fixed work (``plan_iterations``)
-and the simulated computer pays that work's modelled time."""
-
-
-COMPUTE_MODELS = ("work", "measured")
-
-
-@dataclass(frozen=True)
-class ComputeModel:
-    """How long the robot's computer takes for each stabiliser call (``[experiment]``)."""
-
-    kind: str = param("compute_model", "`work` (the costs below, deterministic) or `measured` "
-                      "(the call's wall time)", kind=STRING, choices=COMPUTE_MODELS,
-                      default="work")
-    scale: float = param("compute_scale", "every cost times this (1: this workstation; a "
-                         "robot computer's factor)", lo=0, default=1.0)
-    joint_call: float = param("joint_call_us", "a joint call without planning", US, lo=0,
-                              default=500e-6)
-    imu_call: float = param("imu_call_us", "an IMU call without planning", US, lo=0,
-                            default=115e-6)
-    attempt: float = param("attempt_us", "a planning attempt's fixed cost", US, lo=0,
-                           default=3.2e-3)
-    per_state: float = param("state_us", "a planning attempt's cost per state the validity "
-                             "rule checked", US, lo=0, default=18e-6)
-
-    def __post_init__(self) -> None:
-        check_params("experiment", self, COMPUTE_PARAMS)
-
-
-COMPUTE_PARAMS = params_of(ComputeModel)
-"""The ``[experiment]`` keys of the compute-time model."""
-
 
 class Recovery(NamedTuple):
     """One recovery: from the detection the executor acted on to the gait continuing.
@@ -116,14 +82,17 @@ class Controller:
         pid: the baseline's gains (condition ``pid``).
         compute: the compute-time model.
         q_stand: the standing command before the walk.
-        make_stabiliser: makes the stabiliser from the cache and the runtime (default
-            hexrun's, in process; :class:`hexsim.ros2.remote.RemoteFactory`: the node over
-            ROS 2).
+        make_stabiliser: makes the stabiliser from the cache, the runtime and (keyword
+            ``clock``) the clock to plan by: None for wall time, the modelled board's under
+            ``work`` (default hexrun's stabiliser, in process;
+            :class:`hexsim.ros2.remote.RemoteFactory`: the node over ROS 2, which plans by
+            its own wall clock).
 
     Attributes:
         executor: the gait executor the decisions drive (set by the runner).
         last_cmd: the last joint command sent (nq,) [rad].
         compute_s: total computing time [s]. recoveries: :class:`Recovery` list.
+        board: the modelled board's time and clock (None under ``measured``).
         monitor_t: first joint sample outside M_constr (mode both) while walking [s].
         monitor_peak: the most of M_constr the measured state used while walking (1: on
             its boundary; see :meth:`_monitor`).
@@ -132,20 +101,18 @@ class Controller:
     def __init__(self, robot: Robot, cache: StableCache | None, runtime: RuntimeConfig,
                  condition: str, seed: int, *, pid: PidConfig, compute: ComputeModel,
                  q_stand: np.ndarray,
-                 make_stabiliser: Callable[[StableCache, RuntimeConfig], Any] = Stabiliser
-                 ) -> None:
+                 make_stabiliser: Callable[..., Any] = Stabiliser) -> None:
         self.robot = robot
         self.compute = compute
+        self.board = BoardTime(compute, seed) if compute.kind == "work" else None
         self.stab: Stabiliser | None = None
         self.pid: LevellingPid | None = None
         if condition in STABILISER_MODES:
             if cache is None:
                 raise ConfigError("experiment.artefact", None,
                                   "a cache artefact for the stabiliser conditions")
-            if compute.kind == "work":  # the cap is wall time: it would follow the load
-                runtime = replace(runtime, plan_budget=SIM_PLAN_BUDGET)
             self.stab = make_stabiliser(cache, replace(
-                runtime, mode=STABILISER_MODES[condition], seed=seed))
+                runtime, mode=STABILISER_MODES[condition], seed=seed), clock=self.board)
         if condition in PID_CONDITIONS:
             self.pid = LevellingPid(robot.model, pid)
         self.executor: GaitExecutor | None = None
@@ -170,25 +137,25 @@ class Controller:
         """A recovery has been detected and the gait has not continued yet."""
         return self._open is not None or (self.stab is not None and self.stab.recovering)
 
-    def _call(self, t_arrival: float, fn: Any, base: float, *args: Any) -> None:
-        """Call the stabiliser (``fn(*args)``, a call of fixed cost ``base`` [s]) on the
+    def _call(self, t_arrival: float, fn: Any, kind: str, *args: Any) -> None:
+        """Call the stabiliser (``fn(*args)``, a call of ``kind``: "joint" or "imu") on the
         simulated computer."""
         assert self.stab is not None
         start = max(self.busy_until, t_arrival)
-        cm = self.compute
+        board = self.board
+        if board is not None:
+            board.begin()
         w0 = time.perf_counter()
         d = fn(*args)
         if d.detected:
             self._detections.append(d.t)
         if d.attempt is not None:
             self._attempts.append(d.t)
-        if cm.kind == "measured":
-            spent = time.perf_counter() - w0
-        else:
-            spent = base
-            if d.attempt is not None:  # the call made a planning attempt
-                spent += cm.attempt + cm.per_state * int(d.attempt.states_checked)
-        spent *= cm.scale
+        if board is None:
+            spent = (time.perf_counter() - w0) * self.compute.scale
+        else:  # the work's modelled time, the states of a planning attempt included
+            spent = board.cost(kind, None if d.attempt is None
+                               else int(d.attempt.states_checked))
         self.compute_s += spent
         self.busy_until = start + spent
         self.pending.append((self.busy_until, d))
@@ -200,11 +167,11 @@ class Controller:
             if self._walking and self._rp is not None:
                 self._monitor(s.t, s.q, *self._rp)
             if self.stab is not None:
-                self._call(s.t_arrival, self.stab.on_joints, self.compute.joint_call, s.t, s.q)
+                self._call(s.t_arrival, self.stab.on_joints, "joint", s.t, s.q)
         else:
             self._rp = (s.roll, s.pitch)
             if self.stab is not None:
-                self._call(s.t_arrival, self.stab.on_imu, self.compute.imu_call, s.t, s.quat)
+                self._call(s.t_arrival, self.stab.on_imu, "imu", s.t, s.quat)
             if self.pid is not None and self._walking:
                 if self.executor is None or self.executor.mode is ExecutorMode.WALK:
                     self.pid.on_imu(s.t, *self._pid_error(s.roll, s.pitch))
@@ -251,7 +218,7 @@ class Controller:
         if self.stab is not None:
             if self.stab.mode is Mode.EXECUTING:  # the stabiliser counts the path executed
                 self._executed.append(t)
-            self._call(t, self.stab.on_path_done, self.compute.imu_call, t)
+            self._call(t, self.stab.on_path_done, "imu", t)
 
     def _open_recovery(self) -> None:
         """Open a recovery at a new "detected" event (one the executor has acted upon)."""

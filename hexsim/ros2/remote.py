@@ -27,6 +27,7 @@ from hexrun.artefact.cache import StableCache
 from hexrun.config import RUNTIME_KEYS, RuntimeConfig
 from hexrun.decision import AttemptReport, Decision, Kind, Mode
 from hexrun.errors import ConfigError, SimulationError
+from hexrun.recovery.clock import Clock
 from hexrun.stabiliser import Stabiliser
 from hexsim.ros2.link import StabiliserLink, on_the_wire
 from hexsim.ros2.process import NodeProcess, domain_id
@@ -168,8 +169,12 @@ class RemoteFactory:
         self.base = load_runtime_config(config_path)
         self.made: list[RemoteStabiliser] = []
 
-    def __call__(self, cache: StableCache, runtime: RuntimeConfig) -> RemoteStabiliser:
-        """Raises:
+    def __call__(self, cache: StableCache, runtime: RuntimeConfig, *,
+                 clock: Clock | None = None) -> RemoteStabiliser:
+        """``clock`` is not used: a clock cannot cross into the node's process, which plans
+        by its own wall time (lift its cap, ``plan_budget_s``, for runs to compare).
+
+        Raises:
             ConfigError: ``servo_stiffness_nm_rad`` is set (see the module docstring), or
                 the controller changed a key written in other units than SI.
         """
@@ -196,8 +201,9 @@ class WarmedFactory:
     def __init__(self, warm: list[tuple[float, str, Any]]) -> None:
         self.warm = warm
 
-    def __call__(self, cache: StableCache, runtime: RuntimeConfig) -> Stabiliser:
-        stab = Stabiliser(cache, runtime)
+    def __call__(self, cache: StableCache, runtime: RuntimeConfig, *,
+                 clock: Clock | None = None) -> Stabiliser:
+        stab = Stabiliser(cache, runtime, clock=clock)
         for t, _, quat in self.warm:
             stab.on_imu(on_the_wire(t), quat)
         return stab

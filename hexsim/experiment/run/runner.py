@@ -43,7 +43,7 @@ import numpy as np
 
 from hexgait.tripod import TripodGait
 from hexrun.artefact.cache import StableCache
-from hexrun.config import HexstabConfig, RuntimeConfig
+from hexrun.config import HexstabConfig
 from hexrun.errors import ConfigError
 from hexrun.model.robot import Robot
 from hexsim.control.controller import Controller, Recovery
@@ -245,8 +245,7 @@ def _sensors(setup: Setup, trial: Trial) -> SensorConfig:
 
 def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
                 record_streams: bool = False,
-                make_stabiliser: Callable[[StableCache, RuntimeConfig], Any] | None = None
-                ) -> Episode:
+                make_stabiliser: Callable[..., Any] | None = None) -> Episode:
     """Run one closed-loop episode (see the module docstring).
 
     Args:
@@ -255,7 +254,8 @@ def run_episode(setup: Setup, trial: Trial, *, duration_s: float | None = None,
         duration_s: walking time of a plain-floor run [s] (default ``plain_walk_s``).
         record_streams: keep what the controller received, in order, in ``Episode.streams``
             (the sensor samples and ``("path_done", t)``; hexsim.io writes it as a bag).
-        make_stabiliser: makes the stabiliser (default: hexrun's, in process; see
+        make_stabiliser: makes the stabiliser from the cache, the runtime and the keyword
+            ``clock`` (default: hexrun's, in process; see
             :class:`~hexsim.control.controller.Controller`).
 
     Raises:
