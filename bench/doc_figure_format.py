@@ -53,6 +53,13 @@ def ran_on(s: Sources, stem: str) -> str:
     return f"`bench/results/{stem}.json`, {machine(s[stem]['machine'])}"
 
 
+def modelled_costs(s: Sources) -> dict[str, Any]:
+    """The committed ``bench/compute_cost.py`` run's costs on the kernel path the reported
+    runs' compute model names (``compute_path``; compiled before it was named)."""
+    path = s["experiment"]["timing"]["compute"].get("path", "compiled")
+    return s["compute_cost"]["paths"][path]
+
+
 def finite(v: Any) -> bool:
     return v is not None and v != "" and math.isfinite(float(v))
 

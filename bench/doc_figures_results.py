@@ -19,6 +19,7 @@ from doc_figure_format import (
     mean,
     minutes,
     missed,
+    modelled_costs,
     pair,
     ran_on,
     ratio,
@@ -288,7 +289,7 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
     "results.recover_median": lambda s: (
         f"{s['runtime']['recover_call']['calls']['straight segment first']['median_ms']:.0f} ms "
         f"({ran_on(s, 'runtime')})"),
-    "results.state_us": lambda s: (f"{s['compute_cost']['state_us']:.0f} µs per state "
+    "results.state_us": lambda s: (f"{modelled_costs(s)['state_us']:.1f} µs per state "
                                    f"({ran_on(s, 'compute_cost')})"),
     # section 5: plain-floor walks
     "results.plain_level_walk": lambda s: _walk(s, "experiment/plain.csv"),

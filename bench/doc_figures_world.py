@@ -11,7 +11,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from doc_figure_format import Sources, fmt, machine, pair, ran_on, span
+from doc_figure_format import Sources, fmt, machine, modelled_costs, pair, ran_on, span
 
 # the severity table's rows: what is swept, and the sweeps of severity.json it joins
 SEVERITY_ROWS = (("servo stiffness 9.3-37°", "the servo stiffness", ("servo_compliance_deg",)),
@@ -91,9 +91,9 @@ def _compute_drift(s: Sources) -> str:
     committed ``bench/compute_cost.py`` run's."""
     pairs = (("joint call", "joint_call", "joint_call_us"), ("IMU call", "imu_call", "imu_call_us"),
              ("attempt", "attempt", "attempt_us"), ("state", "per_state", "state_us"))
-    out = [f"{name} {_us(_compute(s)[used])} against {_us(s['compute_cost'][key] * 1e-6)}"
-           for name, used, key in pairs
-           if abs(_compute(s)[used] * 1e6 / s["compute_cost"][key] - 1) > 0.1]
+    costs = modelled_costs(s)
+    out = [f"{name} {_us(_compute(s)[used])} against {_us(costs[key] * 1e-6)}"
+           for name, used, key in pairs if abs(_compute(s)[used] * 1e6 / costs[key] - 1) > 0.1]
     return "; ".join(out) or "none"
 
 
@@ -178,9 +178,9 @@ FIGURES: dict[str, Callable[[Sources], str]] = {
         f"{_us(_compute(s)['imu_call'])}, and a planning attempt {_us(_compute(s)['attempt'])} "
         f"plus {_us(_compute(s)['per_state'])}"),
     "exp.compute_measured": lambda s: (
-        f"{s['compute_cost']['joint_call_us']:.0f} µs, {s['compute_cost']['imu_call_us']:.0f} µs,"
-        f" {s['compute_cost']['attempt_us'] / 1e3:.1f} ms and {s['compute_cost']['state_us']:.0f}"
-        f" µs ({ran_on(s, 'compute_cost')})"),
+        f"{modelled_costs(s)['joint_call_us']:.0f} µs, {modelled_costs(s)['imu_call_us']:.0f} µs,"
+        f" {modelled_costs(s)['attempt_us'] / 1e3:.1f} ms and "
+        f"{modelled_costs(s)['state_us']:.1f} µs ({ran_on(s, 'compute_cost')})"),
     "exp.compute_drift": _compute_drift,
     "exp.pid_gains": lambda s: (
         f"Kp {s['pid_tuning']['chosen']['kp']:g}, Ki {s['pid_tuning']['chosen']['ki']:g} s⁻¹, "
