@@ -62,12 +62,15 @@ class ComputeModel:
     per_state: float = param("state_us", "planning time per state the validity rule checked "
                              "(median; what the planning cap counts)", US, lo=0,
                              default=1.86e-6)
-    joint_spread: tuple[float, ...] = _spread("joint_spread", "a joint call without planning",
-                                              (0.1483, 0.2007, 0.834, 1.0, 1.247, 1.484, 1.738, 6.022, 88.57))
-    imu_spread: tuple[float, ...] = _spread("imu_spread", "an IMU call without planning",
-                                            (0.09804, 0.2277, 0.9107, 1.0, 1.228, 1.966, 4.229, 5.832, 273.5))
-    attempt_spread: tuple[float, ...] = _spread("attempt_spread", "a call that plans",
-                                                (0.7342, 0.8872, 0.9459, 0.9951, 1.053, 1.814, 2.552, 4.852, 5.771))
+    joint_spread: tuple[float, ...] = _spread(
+        "joint_spread", "a joint call without planning",
+        (0.1483, 0.2007, 0.834, 1.0, 1.247, 1.484, 1.738, 6.022, 88.57))
+    imu_spread: tuple[float, ...] = _spread(
+        "imu_spread", "an IMU call without planning",
+        (0.09804, 0.2277, 0.9107, 1.0, 1.228, 1.966, 4.229, 5.832, 273.5))
+    attempt_spread: tuple[float, ...] = _spread(
+        "attempt_spread", "a call that plans",
+        (0.7342, 0.8872, 0.9459, 0.9951, 1.053, 1.814, 2.552, 4.852, 5.771))
 
     def __post_init__(self) -> None:
         check_params("experiment", self, COMPUTE_PARAMS)
