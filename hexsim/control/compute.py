@@ -35,9 +35,9 @@ _STREAM = 0xC0375  # the draws' stream, apart from the episode's other generator
 
 
 def _spread(key: str, what: str, default: tuple[float, ...]) -> tuple[float, ...]:
-    return param(key, f"{what}: its measured cost over the model's, {_LEVELS} (one factor "
-                 "drawn per call)", kind=NUMBERS, n=len(SPREAD_LEVELS), lo=0, lo_open=True,
-                 default=default)
+    return param(key, f"{what}: its measured cost over the model's, {_LEVELS} "
+                 "(non-decreasing; one factor drawn per call)", kind=NUMBERS,
+                 n=len(SPREAD_LEVELS), lo=0, lo_open=True, default=default)
 
 
 @dataclass(frozen=True)
