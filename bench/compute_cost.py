@@ -4,14 +4,16 @@ The experiment's compute-time model (``hexsim.control.compute.ComputeModel``, ki
 charges each call a fixed cost by kind (a joint sample, an IMU sample) and a call that plans
 a planning attempt's fixed cost plus a planning cost per state the validity rule checked,
 each call's cost times a factor drawn from the measured spread. This script measures them on
-both kernel paths (the runtime key ``kernels``: compiled, numpy), one after the other in one
-run: it runs slip episodes of condition ``both`` (plate scenario, every leg, the tuning
-stream's first ``--trials`` trials) with the stabiliser's calls timed by wall clock and its
-planning cap lifted; the medians of the calls without planning per kind; per attempt the
-planning time (the attempt event's ``plan_time_s``) over the states checked (median: the
-per-state cost) and the rest of the call beyond the kind's median (median: the fixed cost);
-and each call's time over the model's, by kind (joint, IMU, a call that plans), at the
-quantiles of ``SPREAD_LEVELS`` (the spreads, tails included). Run it on a quiet machine::
+both kernel paths (the runtime key ``kernels``: compiled, numpy) side by side in one run
+(each episode on one path, then on the other, so a change of load falls on both): it runs
+slip episodes of condition ``both`` (plate scenario, every leg, the tuning stream's first
+``--trials`` trials) with the stabiliser's calls timed by wall clock and its planning cap
+lifted; the medians of the calls without planning per kind; per attempt the planning time
+(the attempt event's ``plan_time_s``) over the states checked (median: the per-state cost)
+and the rest of the call beyond the kind's median and the states' cost (median: the fixed
+cost), every attempt kept in the output; and each call's time over the model's, by kind
+(joint, IMU, a call that plans), at the quantiles of ``SPREAD_LEVELS`` (the spreads, tails
+included). Run it on a quiet machine::
 
     python bench/compute_cost.py [CONFIG ARTEFACT] [--trials N] [--out FOLDER]
 
@@ -25,6 +27,7 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import replace
+from functools import partial
 from typing import Annotated, Any
 
 import numpy as np
@@ -90,7 +93,7 @@ def costs(calls: list[Call]) -> dict[str, Any]:
              for k in base}
     att = [(base[kind], dt, s, plan) for kind, dt, s, plan in calls if s >= 0]
     per_state = statistics.median(plan / s for _, _, s, plan in att if s > 0)
-    fixed = statistics.median(dt - b - plan for b, dt, _, plan in att)
+    fixed = statistics.median(dt - b - per_state * s for b, dt, s, _ in att)
     ratio = np.array([dt / (b + fixed + per_state * s) for b, dt, s, _ in att])
     times = np.array([dt for _, dt, _, _ in att])
     return {"joint_call_us": base["joint"] * 1e6, "imu_call_us": base["imu"] * 1e6,
@@ -101,7 +104,9 @@ def costs(calls: list[Call]) -> dict[str, Any]:
             "attempt_call_ms": {"median": float(np.median(times)) * 1e3,
                                 "p99": float(np.quantile(times, 0.99)) * 1e3,
                                 "max": float(times.max()) * 1e3},
-            "calls": {k: sum(1 for c in calls if c[0] == k) for k in ("joint", "imu")}}
+            "calls": {k: sum(1 for c in calls if c[0] == k) for k in ("joint", "imu")},
+            "attempt_calls": [{"kind": kind, "call_us": dt * 1e6, "states": s,
+                               "plan_us": plan * 1e6} for kind, dt, s, plan in calls if s >= 0]}
 
 
 app = bench_app(__doc__)
@@ -115,24 +120,25 @@ def main(config_path: ConfigArg = CONFIG, artefact: ArtefactArg = ARTEFACT,
     config = load_config(config_path)
     setup = setup_for(config, build_robot(config), load(artefact)).with_footholds()
     legs = setup.robot.model.leg_names
-    paths: dict[str, Any] = {}
-    for path in COMPUTE_PATHS:
-        calls: list[Call] = []
+    calls: dict[str, list[Call]] = {path: [] for path in COMPUTE_PATHS}
 
-        def timed(cache: Any, runtime: RuntimeConfig, *, clock: Any = None,
-                  kernels: str = path, calls: list[Call] = calls) -> Stabiliser:
-            stab = _Timed(cache, replace(runtime, kernels=kernels, plan_budget=NO_WALL_CAP_S))
-            stab.calls = calls  # wall time: the modelled clock is what is being measured
-            return stab
+    def timed(cache: Any, runtime: RuntimeConfig, *, clock: Any = None,
+              path: str = "") -> Stabiliser:
+        stab = _Timed(cache, replace(runtime, kernels=path, plan_budget=NO_WALL_CAP_S))
+        stab.calls = calls[path]  # wall time: the modelled clock is what is being measured
+        return stab
 
-        timed(setup.cache, config.runtime).close()  # compile (or load) the kernels first
-        calls.clear()
-        for trial in range(trials):
-            for i, leg in enumerate(legs):
+    for path in COMPUTE_PATHS:  # compile (or load) the kernels first
+        timed(setup.cache, config.runtime, path=path).close()
+        calls[path].clear()
+    for trial in range(trials):  # the paths side by side: the same load on both
+        for i, leg in enumerate(legs):
+            for path in COMPUTE_PATHS:
                 run_episode(setup, draw_trial("tuning", 1, i, trial, leg, "both",
                                               setup.scale.stride, setup.scenario),
-                            make_stabiliser=timed)
-        paths[path] = r = costs(calls)
+                            make_stabiliser=partial(timed, path=path))
+    paths = {path: costs(calls[path]) for path in COMPUTE_PATHS}
+    for path, r in paths.items():
         print(f"{path}: joint call {r['joint_call_us']:.0f} us, IMU call "
               f"{r['imu_call_us']:.0f} us, attempt {r['attempt_us']:.0f} us + "
               f"{r['state_us']:.2f} us/state ({r['attempts']} attempts; spread "

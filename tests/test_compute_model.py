@@ -62,7 +62,7 @@ stab.close()
 print(json.dumps(out))
 """
 
-# A short closed-loop plate episode (lf, condition both) at compute_scale 25, where the
+# A short closed-loop plate episode (lf, condition both) at compute_scale 50, where the
 # board's planning cap fires: its events and metrics as JSON.
 EPISODE = """
 import json, sys
@@ -74,7 +74,7 @@ from hexsim.experiment import Trial, run_episode, setup_for
 from hexsim.experiment.settings import world_from_config
 config = load_config(sys.argv[1])
 timing = world_from_config(config).timing
-timing = replace(timing, compute=replace(timing.compute, scale=25.0))
+timing = replace(timing, compute=replace(timing.compute, scale=50.0))
 setup = setup_for(config, build_robot(config), load(sys.argv[2]), timing=timing)
 ep = run_episode(setup.with_footholds(), Trial("lf", "both", seed=1000))
 rec = [list(r) for r in ep.recoveries]
@@ -117,6 +117,8 @@ def test_the_configs_costs_are_the_committed_measurement(default_config: Hexstab
 def test_a_spread_must_rise(default_config: HexstabConfig) -> None:
     with pytest.raises(ConfigError, match="imu_spread"):
         ComputeModel(imu_spread=(1.0, 0.5, *(1.0,) * (len(SPREAD_LEVELS) - 2)))
+    with pytest.raises(ConfigError, match="attempt_spread"):
+        ComputeModel(attempt_spread=(1.0, 2.0))
 
 
 def test_the_draws_are_seeded_and_follow_the_measured_spread() -> None:
@@ -133,11 +135,11 @@ def test_the_draws_are_seeded_and_follow_the_measured_spread() -> None:
     assert not np.array_equal(costs[1][0], costs[2][0])
     factors = costs[1][0] / model.joint_call
     # the inner quantiles of the draws are the measured ones; the tails are reached
-    spread = model.joint_spread
-    for level, q in zip(SPREAD_LEVELS[1:-1], spread[1:-1], strict=True):
-        assert np.quantile(factors, level) == pytest.approx(q, rel=0.1, abs=0.02)
-    assert factors.max() > spread[-2]
-    assert factors.min() >= spread[0] and factors.max() <= spread[-1]
+    spread = dict(zip(SPREAD_LEVELS, model.joint_spread, strict=True))
+    for level in (0.1, 0.25, 0.5, 0.75, 0.9, 0.95):
+        assert np.quantile(factors, level) == pytest.approx(spread[level], rel=0.1, abs=0.02)
+    assert spread[0.99] < factors.max() <= spread[1.0]
+    assert factors.min() >= spread[0.0]
 
 
 def _walk(stab: Stabiliser, cache: StableCache, board: BoardTime | None) -> None:
@@ -209,7 +211,7 @@ def test_the_default_clock_leaves_the_tutorial_slip_as_it_was(runtime_artefact: 
 
 def test_a_closed_loop_episode_under_the_work_model_ignores_the_load(
         runtime_artefact: Path) -> None:
-    """At compute_scale 25 the board's cap fires during the recovery; the same episode run
+    """At compute_scale 50 the board's cap fires during the recovery; the same episode run
     alone and beside a process that keeps every core busy gives the same events (the
     planning times included: they are the board's) and recoveries."""
     args = (str(REPO / "configs" / "phantomx_tripod.toml"), str(runtime_artefact))

@@ -26,11 +26,13 @@ from hexsim.units import US
 COMPUTE_MODELS = ("work", "measured")
 COMPUTE_PATHS = ("compiled", "numpy")
 """The kernel paths a cost can be measured on (the runtime key ``kernels``)."""
-SPREAD_LEVELS = (0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.95, 0.99, 1.0)
-"""The quantile levels of the spreads (``joint_spread``, ``imu_spread``, ``attempt_spread``)."""
+SPREAD_LEVELS = (0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.95, 0.99, 0.995, 0.999, 0.9999, 1.0)
+"""The quantile levels of the spreads (``joint_spread``, ``imu_spread``, ``attempt_spread``):
+dense in the tail, so that a rare slow call (the largest one measured) is drawn about as
+rarely as it was measured, not smeared over the last percent."""
 CALL_KINDS = ("joint", "imu")
 """The calls by sample: ``on_joints``, and ``on_imu`` (``on_path_done`` costs as one)."""
-_LEVELS = "at the quantiles 0, 10, 25, 50, 75, 90, 95, 99 and 100 %"
+_LEVELS = "at the quantiles 0, 10, 25, 50, 75, 90, 95, 99, 99.5, 99.9, 99.99 and 100 %"
 _STREAM = 0xC0375  # the draws' stream, apart from the episode's other generators
 
 
@@ -54,23 +56,23 @@ class ComputeModel:
                       "were measured on (`bench/compute_cost.py`)", kind=STRING,
                       choices=COMPUTE_PATHS, default="compiled")
     joint_call: float = param("joint_call_us", "a joint call without planning (median)", US,
-                              lo=0, default=231.7e-6)
+                              lo=0, default=289.3e-6)
     imu_call: float = param("imu_call_us", "an IMU call without planning (median)", US,
-                            lo=0, default=59.37e-6)
+                            lo=0, default=63.16e-6)
     attempt: float = param("attempt_us", "a planning attempt's fixed cost (median)", US,
-                           lo=0, default=1850.0e-6)
+                           lo=0, default=5540.0e-6)
     per_state: float = param("state_us", "planning time per state the validity rule checked "
                              "(median; what the planning cap counts)", US, lo=0,
-                             default=1.86e-6)
+                             default=2.049e-6)
     joint_spread: tuple[float, ...] = _spread(
         "joint_spread", "a joint call without planning",
-        (0.1483, 0.2007, 0.834, 1.0, 1.247, 1.484, 1.738, 6.022, 88.57))
+        (0.1251, 0.2223, 0.7938, 1.0, 1.246, 1.587, 2.121, 15.73, 17.08, 29.94, 45.23, 58.99))
     imu_spread: tuple[float, ...] = _spread(
         "imu_spread", "an IMU call without planning",
-        (0.09804, 0.2277, 0.9107, 1.0, 1.228, 1.966, 4.229, 5.832, 273.5))
+        (0.09136, 0.2242, 0.8813, 1.0, 1.285, 2.112, 4.485, 65.13, 67.17, 129.2, 168.4, 2115.0))
     attempt_spread: tuple[float, ...] = _spread(
         "attempt_spread", "a call that plans",
-        (0.7342, 0.8872, 0.9459, 0.9951, 1.053, 1.814, 2.552, 4.852, 5.771))
+        (0.3401, 0.5115, 0.5548, 1.0, 1.07, 1.556, 1.881, 2.651, 2.951, 3.192, 3.246, 3.252))
 
     def __post_init__(self) -> None:
         check_params("experiment", self, COMPUTE_PARAMS)
