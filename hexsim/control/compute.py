@@ -56,23 +56,23 @@ class ComputeModel:
                       "were measured on (`bench/compute_cost.py`)", kind=STRING,
                       choices=COMPUTE_PATHS, default="compiled")
     joint_call: float = param("joint_call_us", "a joint call without planning (median)", US,
-                              lo=0, default=289.3e-6)
+                              lo=0, default=295.2e-6)
     imu_call: float = param("imu_call_us", "an IMU call without planning (median)", US,
-                            lo=0, default=63.16e-6)
+                            lo=0, default=62.41e-6)
     attempt: float = param("attempt_us", "a planning attempt's fixed cost (median)", US,
-                           lo=0, default=5540.0e-6)
+                           lo=0, default=1972.0e-6)
     per_state: float = param("state_us", "planning time per state the validity rule checked "
                              "(median; what the planning cap counts)", US, lo=0,
-                             default=2.049e-6)
+                             default=1.859e-6)
     joint_spread: tuple[float, ...] = _spread(
         "joint_spread", "a joint call without planning",
-        (0.1251, 0.2223, 0.7938, 1.0, 1.246, 1.587, 2.121, 15.73, 17.08, 29.94, 45.23, 58.99))
+        (0.1576, 0.2359, 0.853, 1.0, 1.196, 1.388, 1.513, 1.83, 1.967, 2.268, 2.581, 41.71))
     imu_spread: tuple[float, ...] = _spread(
         "imu_spread", "an IMU call without planning",
-        (0.09136, 0.2242, 0.8813, 1.0, 1.285, 2.112, 4.485, 65.13, 67.17, 129.2, 168.4, 2115.0))
+        (0.09167, 0.218, 0.9201, 1.0, 1.236, 1.661, 4.223, 4.981, 5.456, 7.338, 38.6, 1250.0))
     attempt_spread: tuple[float, ...] = _spread(
         "attempt_spread", "a call that plans",
-        (0.3401, 0.5115, 0.5548, 1.0, 1.07, 1.556, 1.881, 2.651, 2.951, 3.192, 3.246, 3.252))
+        (0.6423, 0.9168, 0.9518, 1.0, 1.042, 1.083, 1.133, 1.473, 1.526, 1.568, 1.578, 1.579))
 
     def __post_init__(self) -> None:
         check_params("experiment", self, COMPUTE_PARAMS)
