@@ -107,6 +107,19 @@ def _tick(d: dict[str, Any]) -> Figure:
                   med <= t["targets_us"]["median"] and p99 <= t["targets_us"]["p99"])
 
 
+def _motion_cost(d: dict[str, Any]) -> Figure:
+    t = d["stable_tick"]
+    cost = t.get("motion_relative_cost")
+    if not isinstance(cost, dict):
+        return Figure("not measured (runtime.json predates it)", False)
+    first = t["kernels"]
+    fixed = t["fixed_cuboids"]
+    text = "; ".join(f"{path} path {r:.2f}× "
+                     f"({fixed[path]['stable_tick_us']['median']:.0f} µs fixed)"
+                     for path, r in cost.items())
+    return Figure(text, cost[first] <= 1.2)
+
+
 def _list_share(d: dict[str, Any]) -> Figure:
     rows = d["rows"]
     return Figure(f"with the pools: {_by_cloud(rows, lambda r: r['pools']['list_us'], '.0f')} µs;"
@@ -304,6 +317,9 @@ ROWS = (
         "≤ 600 s", _build_million),
     Row("stable tick: checks, detection and Algorithm 1", "runtime.py", "runtime.json",
         "median ≤ 50 µs, p99 ≤ 250 µs", _tick),
+    Row("the joint call judging relative to the motion / against the fixed cuboids, the "
+        "same samples in turn", "runtime.py", "runtime.json", "≤ 1.2× (issue 20)",
+        _motion_cost),
     Row("Algorithm 1's share of the tick, by cloud size", "tick_scaling.py",
         "tick_scaling.json", "independent of the number of points", _list_share),
     Row("stable tick / the same joint call without Algorithm 1", "tick_scaling.py",

@@ -512,64 +512,74 @@ def bench_stable_tick(artefact: str | Path = DEFAULT_ARTEFACT, *, seconds: float
 
     The joint call is the stable tick: sample checks, detection and one Algorithm 1 step
     (KD-tree radius query, random selection, ring-buffer append). Reports median, p99 and
-    the maximum of each call kind [us].
+    the maximum of each call kind [us]. On each path two stabilisers take the same samples
+    in turn, one judging relative to the motion (the default) and one against the paper's
+    fixed cuboids (``motion_relative = false``), so that a change of load falls on both.
     """
     from hexrun.kernels import numba_available
 
     paths = ["compiled", "numpy"] if numba_available() else ["numpy"]
     runs = {k: _walk_tick(artefact, seconds, k) for k in paths}
     first = runs[paths[0]]
-    # the same walk judged against the paper's fixed cuboids and the schedule alone: what
-    # detection relative to the motion costs (issue 20: <= 1.2x)
-    fixed = _walk_tick(artefact, seconds, paths[0], motion_relative=False)
     keys = ("stable_tick_us", "imu_call_us")
-    return {**first, "kernels": paths[0],
-            "other_paths": {k: {name: r[name] for name in keys}
+    return {**first["motion"], "kernels": paths[0],
+            "other_paths": {k: {name: r["motion"][name] for name in keys}
                             for k, r in runs.items() if k != paths[0]},
-            "fixed_cuboids": {name: fixed[name] for name in keys},
-            "motion_relative_cost": first["stable_tick_us"]["median"]
-            / fixed["stable_tick_us"]["median"]}
+            "fixed_cuboids": {k: {name: r["fixed"][name] for name in keys}
+                              for k, r in runs.items()},
+            "motion_relative_cost": {k: r["motion"]["stable_tick_us"]["median"]
+                                     / r["fixed"]["stable_tick_us"]["median"]
+                                     for k, r in runs.items()}}
 
 
-def _walk_tick(artefact: str | Path, seconds: float, kernels: str, *,
-               motion_relative: bool = True) -> dict[str, Any]:
+def _walk_tick(artefact: str | Path, seconds: float, kernels: str) -> dict[str, Any]:
     from dataclasses import replace
 
     from hexrun import Stabiliser, load, load_runtime_config
 
     cache = load(artefact)
-    stab = Stabiliser(cache, replace(load_runtime_config(DEFAULT_CONFIG), kernels=kernels,
-                                     motion_relative=motion_relative))
+    config = replace(load_runtime_config(DEFAULT_CONFIG), kernels=kernels)
+    stabs = {"motion": Stabiliser(cache, config),
+             "fixed": Stabiliser(cache, replace(config, motion_relative=False))}
     rng = np.random.default_rng(0)
     n = len(cache.cycle_q)
-    joints_us: list[float] = []
-    imu_us: list[float] = []
+    joints_us: dict[str, list[float]] = {k: [] for k in stabs}
+    imu_us: dict[str, list[float]] = {k: [] for k in stabs}
     kinds: dict[str, int] = {}
     t_imu = 0.0
     level = (1.0, 0.0, 0.0, 0.0)
+    order = list(stabs.items())
     for i in range(int(seconds * 35)):
         t = (i + 1) / 35
+        turn = order if i % 2 else order[::-1]  # neither always first
         while t_imu + 0.01 <= t:
             t_imu += 0.01
-            t0 = time.perf_counter()
-            d = stab.on_imu(t_imu, level)
-            imu_us.append((time.perf_counter() - t0) * 1e6)
+            for name, stab in turn:
+                t0 = time.perf_counter()
+                stab.on_imu(t_imu, level)
+                imu_us[name].append((time.perf_counter() - t0) * 1e6)
         q = cache.cycle_q[int((t % 1.0) * n) % n] + rng.normal(0.0, 0.002, cache.nq)
-        t0 = time.perf_counter()
-        d = stab.on_joints(t, q)
-        joints_us.append((time.perf_counter() - t0) * 1e6)
-        kinds[d.kind.value] = kinds.get(d.kind.value, 0) + 1
-    stab.close()
-    warm_j, warm_i = joints_us[35:], imu_us[100:]
-    return {
-        "calls": {"joints": len(joints_us), "imu": len(imu_us)}, "decisions": kinds,
-        "stable_tick_us": {"median": float(np.median(warm_j)), "p99": _pct(warm_j, 99),
-                           "max": float(np.max(warm_j))},
-        "imu_call_us": {"median": float(np.median(warm_i)), "p99": _pct(warm_i, 99),
-                        "max": float(np.max(warm_i))},
-        "targets_us": {"median": 50.0, "p99": 250.0},
-        "list_sets": len(stab.stable_list),
-    }
+        for name, stab in turn:
+            t0 = time.perf_counter()
+            d = stab.on_joints(t, q)
+            joints_us[name].append((time.perf_counter() - t0) * 1e6)
+            if name == "motion":
+                kinds[d.kind.value] = kinds.get(d.kind.value, 0) + 1
+    out = {}
+    for name, stab in stabs.items():
+        stab.close()
+        warm_j, warm_i = joints_us[name][35:], imu_us[name][100:]
+        out[name] = {
+            "calls": {"joints": len(joints_us[name]), "imu": len(imu_us[name])},
+            "decisions": kinds,
+            "stable_tick_us": {"median": float(np.median(warm_j)), "p99": _pct(warm_j, 99),
+                               "max": float(np.max(warm_j))},
+            "imu_call_us": {"median": float(np.median(warm_i)), "p99": _pct(warm_i, 99),
+                            "max": float(np.max(warm_i))},
+            "targets_us": {"median": 50.0, "p99": 250.0},
+            "list_sets": len(stab.stable_list),
+        }
+    return out
 
 
 def _print_tick(tick: dict[str, Any]) -> None:
@@ -579,11 +589,10 @@ def _print_tick(tick: dict[str, Any]) -> None:
     print(f"IMU call (checks + detection): median {m['median']:.1f} us, p99 {m['p99']:.1f} us, "
           f"max {m['max']:.1f} us; decisions {tick['decisions']} ({tick['kernels']} path; "
           f"joint / IMU {s['median'] / m['median']:.2f}x)")
-    if "fixed_cuboids" in tick:
-        f = tick["fixed_cuboids"]["stable_tick_us"]
-        print(f"  fixed cuboids, schedule alone (motion_relative false): joint call median "
-              f"{f['median']:.1f} us; relative to the motion {tick['motion_relative_cost']:.2f}x"
-              " (target <= 1.2x)")
+    for path, f in tick.get("fixed_cuboids", {}).items():
+        print(f"  {path} path, fixed cuboids (motion_relative false), the same samples in "
+              f"turn: joint call median {f['stable_tick_us']['median']:.1f} us; relative to "
+              f"the motion {tick['motion_relative_cost'][path]:.2f}x (issue 20: <= 1.2x)")
     for name, r in tick["other_paths"].items():
         js, im = r["stable_tick_us"], r["imu_call_us"]
         print(f"  {name} path: joint call median {js['median']:.1f} us, p99 {js['p99']:.1f} us;"

@@ -124,8 +124,9 @@ def test_the_quick_course_summarises_slips_and_false_detections(course_quick: Pa
     assert s["false_detections"]["none"]["total"] == 0  # nothing runs that could detect
     assert s["plain_walk_s"]["both"] == pytest.approx(20.0, abs=0.1)
     walked = s["walked_s"]["both"]
-    assert 0 < sum(walked.values()) <= 20.0 and "tripod/forward" in walked
-    assert 0 < s["course_reached_s"]["both"] <= 20.0
+    walk = s["plain_walk_s"]["both"] + 1 / 35  # the walk's last servo tick
+    assert 0 < sum(walked.values()) <= walk and "tripod/forward" in walked
+    assert 0 < s["course_reached_s"]["both"] <= walk
     assert "## False detections per gait" in (course_quick / "course.md").read_text("utf-8")
     with (course_quick / "plain.csv").open(encoding="utf-8") as f:
         assert [r["condition"] for r in csv.DictReader(f)] == ["both"]
