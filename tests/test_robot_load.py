@@ -9,6 +9,7 @@ which ``hexcache inspect`` does).
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import h5py
@@ -39,7 +40,10 @@ def test_the_robot_load_holds_what_the_runtime_uses(golden: Path) -> None:
 
 def test_a_stabiliser_on_the_robot_load_decides_as_on_the_full_load(
         runtime_artefact: Path) -> None:
-    config = load_runtime_config(ROOT / "configs" / "phantomx_tripod.toml")
+    # planning bounded by its iterations, not the wall time, so a loaded host plans as an
+    # idle one (the 50 ms cap fired in one of the two runs under a load of 8)
+    config = replace(load_runtime_config(ROOT / "configs" / "phantomx_tripod.toml"),
+                     plan_budget=60.0)
     runs = []
     for forest in (True, False):
         cache = load(runtime_artefact, forest=forest)
