@@ -14,6 +14,7 @@ URDF with an XML parser that runs no code. Nothing is unpickled or evaluated.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -88,7 +89,27 @@ def load(path: str | Path, *, check_points: str = "sample", forest: bool = True)
         problem = global_heap_problem(path)  # before HDF5 reads any string
         if problem is not None:
             raise NotAnArtefactError(f"damaged global heap: {problem}", file=str(path))
-        return _Loader(f, str(path)).load(path, check_points, forest)
+        cache = _Loader(f, str(path)).load(path, check_points, forest)
+    release_freed_heap()
+    return cache
+
+
+def release_freed_heap() -> None:
+    """Give the C heap's free pages back to the system (glibc's ``malloc_trim``; nothing
+    elsewhere). A load frees tens of megabytes of temporaries (HDF5's chunk buffers, the
+    index checks) that glibc keeps mapped between live blocks: on a 10^6-point artefact
+    about 60 MB of the process's resident memory until this returns them."""
+    global _MALLOC_TRIM
+    if _MALLOC_TRIM is None:
+        try:  # the symbols the process has loaded already: libc's, on Linux
+            _MALLOC_TRIM = getattr(ctypes.CDLL(None), "malloc_trim", False)
+        except (OSError, TypeError):  # no such loader (Windows: CDLL needs a name)
+            _MALLOC_TRIM = False
+    if _MALLOC_TRIM:
+        _MALLOC_TRIM(0)
+
+
+_MALLOC_TRIM: Any = None  # libc's malloc_trim, False where there is none; found on first use
 
 
 STRUCTURE = (S.D_TREE, S.D_PARENT, S.D_DEPTH)
@@ -127,7 +148,7 @@ class _Loader(FileChecks):
         with ThreadPoolExecutor(max_workers=1) as pool:
             data, pending = self.read_all(datasets, pool)
             try:
-                cache = self.build(path, version, attrs, data, check_points)
+                cache = self.build(path, version, attrs, data, check_points, forest)
             except ArtefactError:
                 self.verify(pending)  # a damaged file is reported as such first
                 raise
@@ -203,7 +224,7 @@ class _Loader(FileChecks):
         return value
 
     def build(self, path: Path, version: str, attrs: dict[str, Any],
-              data: dict[str, np.ndarray], check_points: str) -> StableCache:
+              data: dict[str, np.ndarray], check_points: str, forest: bool) -> StableCache:
         nq, n_legs, n_trees = attrs[S.A_NQ], attrs[S.A_NLEGS], attrs[S.A_NTREES]
         for name, arr in data.items():
             if arr.dtype.kind == "f" and not np.isfinite(arr).all():
@@ -240,7 +261,7 @@ class _Loader(FileChecks):
         cmap = self.constraint_map(attrs, data, model, every_facet)
         notes = () if every_facet else (S.legacy_facet_note(version),)
         step, note = self.check_step(version, attrs, build, cmap, q)
-        index = self.index(points, data)
+        index = self.index(points, data, keep_stored=forest)
         if check_points != "none":
             self.check_stable(cmap, points, tree, parent, depth, n_trees, check_points)
         return StableCache(
@@ -313,7 +334,8 @@ class _Loader(FileChecks):
         except HexstabError as exc:
             raise self.err(ArtefactValueError, f"invalid constraints: {exc}", "/" + g) from exc
 
-    def index(self, points: np.ndarray, data: dict[str, np.ndarray]) -> KDIndex:
+    def index(self, points: np.ndarray, data: dict[str, np.ndarray], *,
+              keep_stored: bool) -> KDIndex:
         prefix = S.G_INDEX + "/"
         arrays = {name[len(prefix):]: arr for name, arr in data.items()
                   if name.startswith(prefix)}
@@ -328,7 +350,8 @@ class _Loader(FileChecks):
                 value = group.attrs[name]
                 attrs[name] = value.item() if isinstance(value, np.generic) else value
         try:
-            return KDIndex.from_arrays(points, arrays, attrs, file=self.file)
+            return KDIndex.from_arrays(points, arrays, attrs, file=self.file,
+                                       keep_stored=keep_stored)
         except IndexCorruptError:
             raise
         except (HexstabError, ValueError, TypeError, KeyError, IndexError) as exc:

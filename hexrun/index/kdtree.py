@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from hexrun.errors import HexstabError
 from hexrun.index.build import build_arrays
 from hexrun.index.layout import KIND, check_arrays, check_attrs, check_structure
 from hexrun.index.search import RadiusSearch, Region
@@ -27,18 +28,20 @@ class KDIndex:
     KIND = KIND
 
     def __init__(self, points: np.ndarray, arrays: dict[str, np.ndarray], leaf_size: int,
-                 depth: int, *, file: str = "") -> None:
+                 depth: int, *, file: str = "", keep_stored: bool = True) -> None:
         """Internal: use :meth:`build` or :meth:`from_arrays`. ``arrays`` must have passed
         :func:`~hexrun.index.layout.check_structure`; the leaf boxes are checked here against
-        the points."""
+        the points. ``keep_stored`` False drops ``arrays`` once the query's own arrays are
+        made (the robot's load: no query reads them)."""
         self._points = points  # (N, d) original order, read-only
-        self._arrays = arrays
+        self._stored_bytes = int(sum(a.nbytes for a in arrays.values()))
         self._leaf_size = leaf_size
         self._depth = depth
         self._n, self._d = points.shape
         self._search = RadiusSearch(points, arrays, depth, file)
         self._hits = self._search.hits
         self._brute = self._search.brute
+        self._arrays: dict[str, np.ndarray] | None = arrays if keep_stored else None
 
     # ------------------------------------------------------------------ offline build
 
@@ -56,7 +59,15 @@ class KDIndex:
     # ------------------------------------------------------------------ storage
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """The stored arrays (read-only), name -> array, to be written under ``/index/<name>``."""
+        """The stored arrays (read-only), name -> array, to be written under ``/index/<name>``.
+
+        Raises:
+            HexstabError: the index was made without them (``keep_stored=False``).
+        """
+        if self._arrays is None:
+            raise HexstabError("this index holds only what its queries read (the robot's "
+                               "load, load(..., forest=False)): load the artefact in full "
+                               "for its stored arrays")
         return dict(self._arrays)
 
     def attrs(self) -> dict[str, int | float | str]:
@@ -67,7 +78,7 @@ class KDIndex:
 
     @classmethod
     def from_arrays(cls, points: np.ndarray, arrays: dict[str, np.ndarray], attrs: dict,
-                    *, file: str = "") -> KDIndex:
+                    *, file: str = "", keep_stored: bool = True) -> KDIndex:
         """The run-time index from stored arrays, verified in O(N d) (no rebuild).
 
         Args:
@@ -75,6 +86,8 @@ class KDIndex:
             arrays: the datasets of ``/index`` (see the module docstring). Any byte order.
             attrs: the attributes of ``/index``.
             file: the file name, for messages.
+            keep_stored: keep ``arrays`` for :meth:`to_arrays`; False (the robot's load)
+                holds only what the queries read: the float32 block and the leaf balls.
 
         Raises:
             IndexCorruptError: any inconsistency; ``hdf5_path`` names the array at fault
@@ -89,7 +102,7 @@ class KDIndex:
         points = np.ascontiguousarray(points, dtype=np.float64)  # native, C order (no copy)
         points = points.view()  # the caller must not modify P afterwards
         points.setflags(write=False)
-        return cls(points, checked, leaf_size, depth, file=file)
+        return cls(points, checked, leaf_size, depth, file=file, keep_stored=keep_stored)
 
     # ------------------------------------------------------------------ queries
 
@@ -171,5 +184,5 @@ class KDIndex:
                 "leaf_points_max": int(size.max()),
                 "leaf_radius_min": float(radius.min()), "leaf_radius_mean": float(radius.mean()),
                 "leaf_radius_max": float(radius.max()),
-                "stored_bytes": int(sum(a.nbytes for a in self._arrays.values())),
+                "stored_bytes": self._stored_bytes,
                 "runtime_bytes": int(self._search.rt.block.nbytes + self._search.rt.balls.nbytes)}

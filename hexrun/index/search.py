@@ -22,7 +22,7 @@ from hexrun.errors import HexstabError
 from hexrun.index.layout import check_leaf_boxes
 
 _U32 = 2.0**-24  # unit roundoff of float32
-_LOAD_CHUNK = 8192  # leaves per step when the query block is made at load
+_LOAD_CHUNK = 512  # leaves per step when the query block is made at load (a cached buffer)
 _F64 = np.dtype(np.float64)
 _sqrt = math.sqrt
 EMPTY = np.zeros(0, dtype=np.int64)
@@ -184,14 +184,17 @@ def runtime_arrays(points: np.ndarray, arrays: dict[str, np.ndarray], depth: int
     slot = np.arange(m, dtype=np.int64)
     valid = slot < size[:, None]  # (L, m)
     index = arrays["perm"][start[:, None] + np.where(valid, slot, 0)]  # (L, m)
-    # padding slots repeat the leaf's first point; leaves in chunks, so that no float64
-    # copy of the whole cloud is ever made
+    # padding slots repeat the leaf's first point; leaves in chunks through one small
+    # float64 buffer, so that no float64 copy of the whole cloud is ever made (``index``
+    # holds only checked positions of P: perm is a permutation)
     mu = 0.5 * (arrays["node_lo"][0] + arrays["node_hi"][0])
     block = np.empty((n_leaves, m, d + 2), dtype=np.float32)
     pmin, pmax = np.empty((n_leaves, d)), np.empty((n_leaves, d))
+    buffer = np.empty((min(_LOAD_CHUNK, n_leaves), m, d))
     for s in range(0, n_leaves, _LOAD_CHUNK):
         e = min(s + _LOAD_CHUNK, n_leaves)
-        pts = np.take(points, index[s:e], axis=0)  # (k, m, d) float64
+        pts = buffer[:e - s]  # (k, m, d) float64
+        np.take(points, index[s:e], axis=0, out=pts, mode="clip")  # unbuffered
         np.minimum.reduce(pts, axis=1, out=pmin[s:e])
         np.maximum.reduce(pts, axis=1, out=pmax[s:e])
         np.subtract(pts, mu, out=pts)
