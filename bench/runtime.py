@@ -357,54 +357,86 @@ print(t1 - t0, t2 - t1, ",".join(bad) or "-", ",".join(heavy) or "-")
 _LOAD = """
 import sys, time
 from hexrun.artefact.reader import load
-def rss():
+def rss(key="VmRSS"):
     with open("/proc/self/status") as f:
-        return next(int(l.split()[1]) for l in f if l.startswith("VmRSS"))
+        return next(int(l.split()[1]) for l in f if l.startswith(key))
 r0 = rss()
 t0 = time.perf_counter()
 cache = load(sys.argv[1], forest=sys.argv[2] == "full")
 t1 = time.perf_counter()
-r1 = rss()
+r1, peak = rss(), rss("VmHWM")
 from hexrun.recovery import RecoveryPlanner
 planner = RecoveryPlanner(cache.cmap, seed=0, kernels=sys.argv[3])
 r2 = rss()
-print(t1 - t0, r0, r1, r2)
+print(t1 - t0, r0, r1, r2, peak)
 """
 
 
-def _python(code: str, *args: str) -> list[str]:
+def _python(code: str, *args: str, source: Path | None = None) -> list[str]:
+    """``code`` in a fresh process; ``source``: the folder whose ``hexrun`` it imports (an
+    earlier commit's, for a before/after row), else this checkout's."""
+    env = None if source is None else {**os.environ, "PYTHONPATH": str(source)}
     out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                         check=True)
+                         check=True, env=env, cwd=source)  # -c puts the cwd first on the path
     return out.stdout.split()
 
 
-def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: int = 5
-                             ) -> dict[str, Any]:
+def baseline_source(rev: str, folder: Path) -> Path:
+    """``hexrun`` as of git revision ``rev`` of this checkout, unpacked into ``folder``."""
+    root = Path(__file__).resolve().parents[1]
+    archive = subprocess.run(["git", "-C", str(root), "archive", rev, "hexrun"],
+                             capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    return folder
+
+
+def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: int = 5,
+                             baseline: str | None = None) -> dict[str, Any]:
     """``import hexrun`` and artefact load in fresh processes; resident memory after load.
     The full load (``load(path)``, with the forest's structure: what ``inspect`` reads) and
     the robot's load (``load(path, forest=False)``) alternate in the same run, each followed
     by a planner on the numpy path; the robot's load is also followed by one on the compiled
-    path (numba's own memory)."""
+    path (numba's own memory). With ``baseline`` (a git revision), the robot's load of that
+    revision's hexrun takes its turn in the same rounds (numpy and compiled), and the section
+    gives its figures under ``before`` with the ratios now / before."""
+    import tempfile
+
     from hexrun.kernels import numba_available
 
     imports = [_python(_IMPORT) for _ in range(runs)]
     loads, robot, robot_compiled = [], [], []
-    for _ in range(runs):
-        loads.append(_python(_LOAD, str(artefact), "full", "numpy"))
-        robot.append(_python(_LOAD, str(artefact), "robot", "numpy"))
-        if numba_available():
-            robot_compiled.append(_python(_LOAD, str(artefact), "robot", "compiled"))
+    before: list[list[str]] = []
+    before_compiled: list[list[str]] = []
+    kernels = ["numpy", "compiled"] if numba_available() else ["numpy"]
+    artefact = Path(artefact).resolve()  # the baseline's processes run in its folder
+    with tempfile.TemporaryDirectory() as tmp:
+        source = baseline_source(baseline, Path(tmp)) if baseline else None
+        for _ in range(runs):
+            loads.append(_python(_LOAD, str(artefact), "full", "numpy"))
+            for k in kernels:
+                (robot if k == "numpy" else robot_compiled).append(
+                    _python(_LOAD, str(artefact), "robot", k))
+                if source is not None:
+                    (before if k == "numpy" else before_compiled).append(
+                        _python(_LOAD, str(artefact), "robot", k, source=source))
     bad = sorted({m for row in imports for m in row[2].split(",") if m != "-"})
 
     def median(rows: list[list[str]], k: int, scale: float = 1.0) -> float | None:
         return statistics.median(float(r[k]) for r in rows) / scale if rows else None
 
-    return {
-        "robot_load_s": median(robot, 0),
-        "robot_load_s_all": [float(r[0]) for r in robot],
-        "robot_rss_after_load_mb": median(robot, 2, 1024),
-        "robot_rss_with_planner_mb": median(robot, 3, 1024),
-        "robot_rss_with_compiled_planner_mb": median(robot_compiled, 3, 1024),
+    def robot_rows(numpy_rows: list[list[str]], compiled_rows: list[list[str]]
+                   ) -> dict[str, Any]:
+        return {"robot_load_s": median(numpy_rows, 0),
+                "robot_load_s_all": [float(r[0]) for r in numpy_rows],
+                "robot_rss_after_load_mb": median(numpy_rows, 2, 1024),
+                "robot_peak_rss_load_mb": median(numpy_rows, 4, 1024),
+                "robot_rss_with_planner_mb": median(numpy_rows, 3, 1024),
+                "robot_rss_with_compiled_planner_mb": median(compiled_rows, 3, 1024),
+                "robot_load_s_compiled": median(compiled_rows, 0)}
+
+    now = robot_rows(robot, robot_compiled)
+    out: dict[str, Any] = {
+        **now,
         "import_hexrun_s": statistics.median(float(r[0]) for r in imports),
         "import_hexrun_recovery_s": statistics.median(float(r[1]) for r in imports),
         "workstation_modules_imported": bad,
@@ -414,9 +446,16 @@ def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: i
         "load_s_all": [float(r[0]) for r in loads],
         "rss_before_load_mb": statistics.median(int(r[1]) for r in loads) / 1024,
         "rss_after_load_mb": statistics.median(int(r[2]) for r in loads) / 1024,
+        "peak_rss_load_mb": median(loads, 4, 1024),
         "rss_with_planner_mb": statistics.median(int(r[3]) for r in loads) / 1024,
         "runs": runs,
     }
+    if source is not None:
+        then = robot_rows(before, before_compiled)
+        out["before"] = {"revision": baseline, **then}
+        out["now_over_before"] = {key: now[key] / then[key] for key in now
+                                  if isinstance(now[key], float) and then.get(key)}
+    return out
 
 
 _COMPILE = """
@@ -499,11 +538,19 @@ def _print_import(imp: dict[str, Any]) -> None:
     print(f"artefact load {imp['load_s'] * 1e3:.0f} ms (median of {imp['runs']} processes); "
           f"RSS {imp['rss_before_load_mb']:.0f} MB before, {imp['rss_after_load_mb']:.0f} MB "
           f"after load, {imp['rss_with_planner_mb']:.0f} MB with a planner")
-    compiled = imp.get("robot_rss_with_compiled_planner_mb")
-    print(f"the robot's load (forest=False) {imp['robot_load_s'] * 1e3:.0f} ms; RSS "
-          f"{imp['robot_rss_after_load_mb']:.0f} MB after load, "
-          f"{imp['robot_rss_with_planner_mb']:.0f} MB with a planner (numpy path), "
-          + (f"{compiled:.0f} MB with the compiled path" if compiled else "numba not installed"))
+    rows = [("now", imp)] + ([(f"before ({imp['before']['revision']})", imp["before"])]
+                             if "before" in imp else [])
+    for name, r in rows:
+        compiled = r.get("robot_rss_with_compiled_planner_mb")
+        peak = r.get("robot_peak_rss_load_mb")
+        print(f"the robot's load (forest=False), {name}: {r['robot_load_s'] * 1e3:.0f} ms; RSS "
+              f"{r['robot_rss_after_load_mb']:.0f} MB after load"
+              + (f" (peak {peak:.0f} MB)" if peak else "")
+              + f", {r['robot_rss_with_planner_mb']:.0f} MB with a planner (numpy path), "
+              + (f"{compiled:.0f} MB with the compiled path" if compiled
+                 else "numba not installed"))
+    for key, ratio in imp.get("now_over_before", {}).items():
+        print(f"  now / before, {key}: {ratio:.2f}")
 
 
 def bench_stable_tick(artefact: str | Path = DEFAULT_ARTEFACT, *, seconds: float = 60.0
@@ -630,16 +677,20 @@ def run_sections(artefact: str | Path, out: Path, only: list[str] | None = None,
     return payload
 
 
-def main_load(artefact: str | Path, out: Path) -> dict[str, Any]:
+def main_load(artefact: str | Path, out: Path, baseline: str | None = None) -> dict[str, Any]:
     """Only the import, load and memory section, for another artefact (e.g. a 10^6-point
-    one), merged into ``runtime.json`` under ``import_load_memory_<points>``."""
+    one), merged into ``runtime.json`` under ``import_load_memory_<points>`` (the default
+    artefact's: under ``import_load_memory``, the full run's section)."""
     from hexrun.artefact.reader import load
 
     n = load(artefact).n_points
-    section = {**bench_import_load_memory(artefact), "artefact": str(artefact), "n_points": n}
+    section = {**bench_import_load_memory(artefact, baseline=baseline),
+               "artefact": str(artefact), "n_points": n}
     _print_import(section)
-    path = write_json(out, "runtime.json", {f"import_load_memory_{n}": section}, merge=True)
-    print(f"\nwrote {path}")
+    same = Path(artefact).resolve() == Path(DEFAULT_ARTEFACT).resolve()
+    key = "import_load_memory" if same else f"import_load_memory_{n}"
+    path = write_json(out, "runtime.json", {key: section}, merge=True)
+    print(f"\nwrote {path} ({key})")
     return section
 
 
@@ -651,6 +702,9 @@ def main(artefact: ArtefactArg = ARTEFACT,
          load: Annotated[bool, typer.Option(
              "--load", help="Only the import, load and memory of ARTEFACT, merged into the "
              "runtime.json in --out under import_load_memory_<points>.")] = False,
+         baseline: Annotated[str | None, typer.Option(
+             help="With --load: a git revision whose hexrun's robot load takes its turn in "
+             "the same rounds (before / after).")] = None,
          only: Annotated[list[str] | None, typer.Option(
              metavar="SECTION",
              help=f"A section to run (repeatable; default all): {', '.join(SECTIONS)}.")]
@@ -660,7 +714,7 @@ def main(artefact: ArtefactArg = ARTEFACT,
          = None,
          out: OutOption = OUT) -> None:
     if load:
-        main_load(artefact, out)
+        main_load(artefact, out, baseline)
         return
     unknown = sorted(set(only or ()) - set(SECTIONS))
     if unknown:

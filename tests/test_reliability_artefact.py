@@ -259,9 +259,10 @@ def copy(tmp_path: Path) -> Path:
     return Path(shutil.copy(GOLDEN, tmp_path / "bad.h5"))
 
 
-def _refused(path: Path, cls: type[ArtefactError], hdf5_path: str) -> ArtefactError:
+def _refused(path: Path, cls: type[ArtefactError], hdf5_path: str, *,
+             forest: bool = True) -> ArtefactError:
     with pytest.raises(ArtefactError) as info:
-        load(path)
+        load(path, forest=forest)
     exc = info.value
     assert type(exc) is cls, f"{type(exc).__name__}: {exc}"
     assert exc.hdf5_path == hdf5_path, str(exc)
@@ -276,6 +277,34 @@ def test_each_damage_is_refused_with_its_class_and_path(case: str, copy: Path) -
     damage, cls, hdf5_path = CASES[case]
     damage(copy)
     _refused(copy, cls, hdf5_path)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_robot_load_refuses_each_damage_alike(case: str, copy: Path) -> None:
+    """The robot's load (forest=False) reads less, but refuses every case the full load
+    does, with the same class, path and one line: the structure's headers (a missing
+    dataset, its sha256 attribute) are checked; only damage to its data is left to the full
+    load, and no case here damages that."""
+    damage, cls, hdf5_path = CASES[case]
+    damage(copy)
+    _refused(copy, cls, hdf5_path, forest=False)
+
+
+@pytest.mark.parametrize("fraction", [0.001, 0.3, 0.9, 0.999])
+def test_the_robot_load_refuses_a_truncated_file_in_one_line(fraction: float,
+                                                             copy: Path) -> None:
+    data = copy.read_bytes()
+    copy.write_bytes(data[: int(len(data) * fraction)])
+    _refused(copy, NotAnArtefactError, "/", forest=False)
+
+
+@pytest.mark.parametrize("name", [n for n in schema.DATASETS if n not in reader.STRUCTURE]
+                         + [f"{schema.G_INDEX}/{n}" for n in ("perm", "node_lo", "split_dim")])
+def test_the_robot_load_refuses_a_flipped_byte_in_what_it_reads(name: str,
+                                                                copy: Path) -> None:
+    _flip_in(name)(copy)
+    exc = _refused(copy, ArtefactIntegrityError, "/" + name, forest=False)
+    assert "fletcher32" in str(exc)
 
 
 @pytest.mark.parametrize("case", list(CASES))

@@ -112,6 +112,16 @@ def release_freed_heap() -> None:
 _MALLOC_TRIM: Any = None  # libc's malloc_trim, False where there is none; found on first use
 
 
+def _all_finite(arr: np.ndarray) -> bool:
+    """No NaN or inf in ``arr``: its sum first (a NaN or inf element makes it non-finite; a
+    quarter of the time of the element test on P), the element test only when the sum is
+    not finite (a NaN, an inf, or finite values whose sum overflows)."""
+    with np.errstate(all="ignore"):
+        if math.isfinite(float(arr.sum())):
+            return True
+    return bool(np.isfinite(arr).all())
+
+
 STRUCTURE = (S.D_TREE, S.D_PARENT, S.D_DEPTH)
 """The forest's structure: what ``load(..., forest=False)`` leaves in the file."""
 
@@ -227,7 +237,7 @@ class _Loader(FileChecks):
               data: dict[str, np.ndarray], check_points: str, forest: bool) -> StableCache:
         nq, n_legs, n_trees = attrs[S.A_NQ], attrs[S.A_NLEGS], attrs[S.A_NTREES]
         for name, arr in data.items():
-            if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            if arr.dtype.kind == "f" and not _all_finite(arr):
                 k = np.unravel_index(int(np.flatnonzero(~np.isfinite(arr))[0]), arr.shape)
                 raise self.err(ArtefactValueError,
                                f"contains NaN or inf (first at {tuple(map(int, k))})", "/" + name)
