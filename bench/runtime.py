@@ -368,7 +368,11 @@ r1, peak = rss(), rss("VmHWM")
 from hexrun.recovery import RecoveryPlanner
 planner = RecoveryPlanner(cache.cmap, seed=0, kernels=sys.argv[3])
 r2 = rss()
-print(t1 - t0, r0, r1, r2, peak)
+from dataclasses import replace
+from hexrun import Stabiliser, load_runtime_config
+stab = Stabiliser(cache, replace(load_runtime_config(sys.argv[4]), kernels=sys.argv[3]))
+r3 = rss()
+print(t1 - t0, r0, r1, r2, peak, r3)
 """
 
 
@@ -396,9 +400,11 @@ def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: i
     The full load (``load(path)``, with the forest's structure: what ``inspect`` reads) and
     the robot's load (``load(path, forest=False)``) alternate in the same run, each followed
     by a planner on the numpy path; the robot's load is also followed by one on the compiled
-    path (numba's own memory). With ``baseline`` (a git revision), the robot's load of that
-    revision's hexrun takes its turn in the same rounds (numpy and compiled), and the section
-    gives its figures under ``before`` with the ratios now / before."""
+    path (numba's own memory); then a ``Stabiliser`` with the default config on the same
+    path (the robot's whole process: pools, tracker, planner). With ``baseline`` (a git
+    revision), the robot's load of that revision's hexrun takes its turn in the same rounds
+    (numpy and compiled), and the section gives its figures under ``before`` with the
+    ratios now / before."""
     import tempfile
 
     from hexrun.kernels import numba_available
@@ -409,16 +415,20 @@ def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: i
     before_compiled: list[list[str]] = []
     kernels = ["numpy", "compiled"] if numba_available() else ["numpy"]
     artefact = Path(artefact).resolve()  # the baseline's processes run in its folder
+    config = str(Path(DEFAULT_CONFIG).resolve())
     with tempfile.TemporaryDirectory() as tmp:
         source = baseline_source(baseline, Path(tmp)) if baseline else None
+        for k in kernels[1:]:  # numba's cache filled first (the baseline's is a new folder)
+            for where in {source, None}:
+                _python(_LOAD, str(artefact), "robot", k, config, source=where)
         for _ in range(runs):
-            loads.append(_python(_LOAD, str(artefact), "full", "numpy"))
+            loads.append(_python(_LOAD, str(artefact), "full", "numpy", config))
             for k in kernels:
                 (robot if k == "numpy" else robot_compiled).append(
-                    _python(_LOAD, str(artefact), "robot", k))
+                    _python(_LOAD, str(artefact), "robot", k, config))
                 if source is not None:
                     (before if k == "numpy" else before_compiled).append(
-                        _python(_LOAD, str(artefact), "robot", k, source=source))
+                        _python(_LOAD, str(artefact), "robot", k, config, source=source))
     bad = sorted({m for row in imports for m in row[2].split(",") if m != "-"})
 
     def median(rows: list[list[str]], k: int, scale: float = 1.0) -> float | None:
@@ -432,6 +442,8 @@ def bench_import_load_memory(artefact: str | Path = DEFAULT_ARTEFACT, *, runs: i
                 "robot_peak_rss_load_mb": median(numpy_rows, 4, 1024),
                 "robot_rss_with_planner_mb": median(numpy_rows, 3, 1024),
                 "robot_rss_with_compiled_planner_mb": median(compiled_rows, 3, 1024),
+                "robot_rss_with_stabiliser_mb": median(numpy_rows, 5, 1024),
+                "robot_rss_with_compiled_stabiliser_mb": median(compiled_rows, 5, 1024),
                 "robot_load_s_compiled": median(compiled_rows, 0)}
 
     now = robot_rows(robot, robot_compiled)
@@ -549,6 +561,10 @@ def _print_import(imp: dict[str, Any]) -> None:
               + f", {r['robot_rss_with_planner_mb']:.0f} MB with a planner (numpy path), "
               + (f"{compiled:.0f} MB with the compiled path" if compiled
                  else "numba not installed"))
+        stab, stab_c = (r.get(f"robot_rss_with_{k}stabiliser_mb") for k in ("", "compiled_"))
+        if stab:
+            print(f"  with a Stabiliser (default config): {stab:.0f} MB numpy path"
+                  + (f", {stab_c:.0f} MB compiled path" if stab_c else ""))
     for key, ratio in imp.get("now_over_before", {}).items():
         print(f"  now / before, {key}: {ratio:.2f}")
 
