@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.errors import HexstabError
+from hexrun.errors import HexstabError, IndexCorruptError
 from hexrun.index.layout import check_leaf_boxes
 
 _U32 = 2.0**-24  # unit roundoff of float32
@@ -189,17 +189,21 @@ def runtime_arrays(points: np.ndarray, arrays: dict[str, np.ndarray], depth: int
     # holds only checked positions of P: perm is a permutation)
     mu = 0.5 * (arrays["node_lo"][0] + arrays["node_hi"][0])
     block = np.empty((n_leaves, m, d + 2), dtype=np.float32)
-    pmin, pmax = np.empty((n_leaves, d)), np.empty((n_leaves, d))
+    lo, hi = arrays["node_lo"][first:, None, :], arrays["node_hi"][first:, None, :]
+    inside = True  # every point in its leaf's box (a NaN is in none)
     buffer = np.empty((min(_LOAD_CHUNK, n_leaves), m, d))
     for s in range(0, n_leaves, _LOAD_CHUNK):
         e = min(s + _LOAD_CHUNK, n_leaves)
         pts = buffer[:e - s]  # (k, m, d) float64
         np.take(points, index[s:e], axis=0, out=pts, mode="clip")  # unbuffered
-        np.minimum.reduce(pts, axis=1, out=pmin[s:e])
-        np.maximum.reduce(pts, axis=1, out=pmax[s:e])
+        inside = inside and bool((pts >= lo[s:e]).all()) and bool((pts <= hi[s:e]).all())
         np.subtract(pts, mu, out=pts)
         block[s:e, :, :d] = pts  # one rounding of p - mu to float32
-    check_leaf_boxes(pmin, pmax, arrays["node_lo"][first:], arrays["node_hi"][first:], file)
+    if not inside:  # say which leaf and why
+        pts = np.take(points, index, axis=0)
+        check_leaf_boxes(pts.min(axis=1), pts.max(axis=1), lo[:, 0], hi[:, 0], file)
+        raise IndexCorruptError("a point lies outside its leaf's box", file=file,
+                                hdf5_path="/index/node_lo")  # not reached: the check says
     a = block[..., :d]
     sq = np.einsum("lmd,lmd->lm", a, a)  # (L, m) ||a||^2, error <= gamma_d ||a||^2
     np.multiply(sq, -0.5, out=block[..., d])
