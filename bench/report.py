@@ -207,12 +207,18 @@ def _million_load(d: dict[str, Any]) -> Figure:
                       f"{m['rss_after_load_mb']:.0f} MB resident",
                       m["load_s"] <= 1.0 and m["rss_after_load_mb"] <= 300)
     compiled = m.get("robot_rss_with_compiled_planner_mb")
+    b = m.get("before")
+    before = "" if b is None else (
+        f"; before ({b['revision']}, the same rounds) {b['robot_load_s']:.2f} s, "
+        f"{b['robot_rss_after_load_mb']:.0f} MB: "
+        f"{m['robot_load_s'] / b['robot_load_s']:.2f}× the time, "
+        f"{m['robot_rss_after_load_mb'] / b['robot_rss_after_load_mb']:.2f}× the memory")
     return Figure(f"the robot's load (forest=False) {m['robot_load_s']:.2f} s, "
                   f"{m['robot_rss_after_load_mb']:.0f} MB resident"
                   + (f" ({compiled:.0f} MB with the compiled path's planner)" if compiled
                      else "")
-                  + f"; the full load {m['load_s']:.2f} s, {m['rss_after_load_mb']:.0f} MB "
-                  f"(medians of {m['runs']} processes each, alternating)",
+                  + f"; the full load {m['load_s']:.2f} s, {m['rss_after_load_mb']:.0f} MB"
+                  + before + f" (medians of {m['runs']} processes each, alternating)",
                   m["robot_load_s"] <= 1.0 and m["robot_rss_after_load_mb"] <= 300)
 
 

@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from bench_modules import bench_module
+
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 
@@ -40,3 +42,16 @@ def test_the_tick_is_split_into_detection_and_algorithm_1(runtime_artefact: Path
     assert 0 < with_pools["list_us"] < with_pools["stable_tick_us"]
     assert with_pools["detection_only_joint_call_us"] > 0
     assert row["tree"]["pools"] is None  # list_pool_scale 0: no pools
+
+
+def test_the_load_baseline_runs_the_revision_s_hexrun(tmp_path: Path) -> None:
+    """``--baseline REV``: the before processes import REV's hexrun, not this checkout's
+    (``python -c`` puts its working folder first on the path)."""
+    runtime = bench_module("runtime")
+    source = runtime.baseline_source("HEAD", tmp_path)
+    where = runtime._python("import hexrun; print(hexrun.__file__)", source=source)
+    assert where == [str(tmp_path / "hexrun" / "__init__.py")]
+    reader = "hexrun/artefact/reader.py"
+    committed = subprocess.run(["git", "-C", str(BENCH.parent), "show", f"HEAD:{reader}"],
+                               capture_output=True, text=True, check=True).stdout
+    assert (tmp_path / reader).read_text(encoding="utf-8") == committed
