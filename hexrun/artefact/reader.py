@@ -14,7 +14,6 @@ URDF with an XML parser that runs no code. Nothing is unpickled or evaluated.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -72,7 +71,9 @@ def load(path: str | Path, *, check_points: str = "sample", forest: bool = True)
             reads the structure, so it is neither read nor hashed (its headers are still
             checked), the cache's ``tree``, ``parent`` and ``depth`` are None, and the
             checks that need it (the trees' roots are the seeds' cycle samples; the sample
-            of checked points includes the roots) are left to ``hexcache inspect``.
+            of checked points includes the roots) are left to ``hexcache inspect``; the
+            index, checked as in the full load, keeps only what its queries read (its
+            ``to_arrays()`` then raises).
 
     Returns:
         The verified cache; all its arrays are read-only.
@@ -101,6 +102,8 @@ def release_freed_heap() -> None:
     about 60 MB of the process's resident memory until this returns them."""
     global _MALLOC_TRIM
     if _MALLOC_TRIM is None:
+        import ctypes  # on the first load, not at import
+
         try:  # the symbols the process has loaded already: libc's, on Linux
             _MALLOC_TRIM = getattr(ctypes.CDLL(None), "malloc_trim", False)
         except (OSError, TypeError):  # no such loader (Windows: CDLL needs a name)
