@@ -97,9 +97,10 @@ def load(path: str | Path, *, check_points: str = "sample", forest: bool = True)
 
 def release_freed_heap() -> None:
     """Give the C heap's free pages back to the system (glibc's ``malloc_trim``; nothing
-    elsewhere). A load frees tens of megabytes of temporaries (HDF5's chunk buffers, the
-    index checks) that glibc keeps mapped between live blocks: on a 10^6-point artefact
-    about 60 MB of the process's resident memory until this returns them."""
+    elsewhere). A load frees tens of megabytes (the index checks' temporaries, the stored
+    index arrays the robot's load lets go) that glibc keeps mapped between live blocks: on
+    a 10^6-point artefact about 60 MB of the process's resident memory until this returns
+    them."""
     global _MALLOC_TRIM
     if _MALLOC_TRIM is None:
         import ctypes  # on the first load, not at import
