@@ -71,7 +71,9 @@ def load(path: str | Path, *, check_points: str = "sample", forest: bool = True)
             reads the structure, so it is neither read nor hashed (its headers are still
             checked), the cache's ``tree``, ``parent`` and ``depth`` are None, and the
             checks that need it (the trees' roots are the seeds' cycle samples; the sample
-            of checked points includes the roots) are left to ``hexcache inspect``.
+            of checked points includes the roots) are left to ``hexcache inspect``; the
+            index, checked as in the full load, keeps only what its queries read (its
+            ``to_arrays()`` then raises).
 
     Returns:
         The verified cache; all its arrays are read-only.
@@ -88,7 +90,40 @@ def load(path: str | Path, *, check_points: str = "sample", forest: bool = True)
         problem = global_heap_problem(path)  # before HDF5 reads any string
         if problem is not None:
             raise NotAnArtefactError(f"damaged global heap: {problem}", file=str(path))
-        return _Loader(f, str(path)).load(path, check_points, forest)
+        cache = _Loader(f, str(path)).load(path, check_points, forest)
+    release_freed_heap()
+    return cache
+
+
+def release_freed_heap() -> None:
+    """Give the C heap's free pages back to the system (glibc's ``malloc_trim``; nothing
+    elsewhere). A load frees tens of megabytes (the index checks' temporaries, the stored
+    index arrays the robot's load lets go) that glibc keeps mapped between live blocks: on
+    a 10^6-point artefact about 60 MB of the process's resident memory until this returns
+    them."""
+    global _MALLOC_TRIM
+    if _MALLOC_TRIM is None:
+        import ctypes  # on the first load, not at import
+
+        try:  # the symbols the process has loaded already: libc's, on Linux
+            _MALLOC_TRIM = getattr(ctypes.CDLL(None), "malloc_trim", False)
+        except (OSError, TypeError):  # no such loader (Windows: CDLL needs a name)
+            _MALLOC_TRIM = False
+    if _MALLOC_TRIM:
+        _MALLOC_TRIM(0)
+
+
+_MALLOC_TRIM: Any = None  # libc's malloc_trim, False where there is none; found on first use
+
+
+def _all_finite(arr: np.ndarray) -> bool:
+    """No NaN or inf in ``arr``: its sum first (a NaN or inf element makes it non-finite; a
+    quarter of the time of the element test on P), the element test only when the sum is
+    not finite (a NaN, an inf, or finite values whose sum overflows)."""
+    with np.errstate(all="ignore"):
+        if math.isfinite(float(arr.sum())):
+            return True
+    return bool(np.isfinite(arr).all())
 
 
 STRUCTURE = (S.D_TREE, S.D_PARENT, S.D_DEPTH)
@@ -127,7 +162,7 @@ class _Loader(FileChecks):
         with ThreadPoolExecutor(max_workers=1) as pool:
             data, pending = self.read_all(datasets, pool)
             try:
-                cache = self.build(path, version, attrs, data, check_points)
+                cache = self.build(path, version, attrs, data, check_points, forest)
             except ArtefactError:
                 self.verify(pending)  # a damaged file is reported as such first
                 raise
@@ -203,10 +238,10 @@ class _Loader(FileChecks):
         return value
 
     def build(self, path: Path, version: str, attrs: dict[str, Any],
-              data: dict[str, np.ndarray], check_points: str) -> StableCache:
+              data: dict[str, np.ndarray], check_points: str, forest: bool) -> StableCache:
         nq, n_legs, n_trees = attrs[S.A_NQ], attrs[S.A_NLEGS], attrs[S.A_NTREES]
         for name, arr in data.items():
-            if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            if arr.dtype.kind == "f" and not _all_finite(arr):
                 k = np.unravel_index(int(np.flatnonzero(~np.isfinite(arr))[0]), arr.shape)
                 raise self.err(ArtefactValueError,
                                f"contains NaN or inf (first at {tuple(map(int, k))})", "/" + name)
@@ -240,7 +275,7 @@ class _Loader(FileChecks):
         cmap = self.constraint_map(attrs, data, model, every_facet)
         notes = () if every_facet else (S.legacy_facet_note(version),)
         step, note = self.check_step(version, attrs, build, cmap, q)
-        index = self.index(points, data)
+        index = self.index(points, data, keep_stored=forest)
         if check_points != "none":
             self.check_stable(cmap, points, tree, parent, depth, n_trees, check_points)
         return StableCache(
@@ -313,7 +348,8 @@ class _Loader(FileChecks):
         except HexstabError as exc:
             raise self.err(ArtefactValueError, f"invalid constraints: {exc}", "/" + g) from exc
 
-    def index(self, points: np.ndarray, data: dict[str, np.ndarray]) -> KDIndex:
+    def index(self, points: np.ndarray, data: dict[str, np.ndarray], *,
+              keep_stored: bool) -> KDIndex:
         prefix = S.G_INDEX + "/"
         arrays = {name[len(prefix):]: arr for name, arr in data.items()
                   if name.startswith(prefix)}
@@ -328,7 +364,8 @@ class _Loader(FileChecks):
                 value = group.attrs[name]
                 attrs[name] = value.item() if isinstance(value, np.generic) else value
         try:
-            return KDIndex.from_arrays(points, arrays, attrs, file=self.file)
+            return KDIndex.from_arrays(points, arrays, attrs, file=self.file,
+                                       keep_stored=keep_stored)
         except IndexCorruptError:
             raise
         except (HexstabError, ValueError, TypeError, KeyError, IndexError) as exc:

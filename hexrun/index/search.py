@@ -18,11 +18,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexrun.errors import HexstabError
+from hexrun.errors import HexstabError, IndexCorruptError
 from hexrun.index.layout import check_leaf_boxes
 
 _U32 = 2.0**-24  # unit roundoff of float32
-_LOAD_CHUNK = 8192  # leaves per step when the query block is made at load
+_LOAD_CHUNK = 512  # leaves per step when the query block is made at load (a cached buffer)
 _F64 = np.dtype(np.float64)
 _sqrt = math.sqrt
 EMPTY = np.zeros(0, dtype=np.int64)
@@ -184,19 +184,26 @@ def runtime_arrays(points: np.ndarray, arrays: dict[str, np.ndarray], depth: int
     slot = np.arange(m, dtype=np.int64)
     valid = slot < size[:, None]  # (L, m)
     index = arrays["perm"][start[:, None] + np.where(valid, slot, 0)]  # (L, m)
-    # padding slots repeat the leaf's first point; leaves in chunks, so that no float64
-    # copy of the whole cloud is ever made
+    # padding slots repeat the leaf's first point; leaves in chunks through one small
+    # float64 buffer, so that no float64 copy of the whole cloud is ever made (``index``
+    # holds only checked positions of P: perm is a permutation)
     mu = 0.5 * (arrays["node_lo"][0] + arrays["node_hi"][0])
     block = np.empty((n_leaves, m, d + 2), dtype=np.float32)
-    pmin, pmax = np.empty((n_leaves, d)), np.empty((n_leaves, d))
+    lo, hi = arrays["node_lo"][first:, None, :], arrays["node_hi"][first:, None, :]
+    inside = True  # every point in its leaf's box (a NaN is in none)
+    buffer = np.empty((min(_LOAD_CHUNK, n_leaves), m, d))
     for s in range(0, n_leaves, _LOAD_CHUNK):
         e = min(s + _LOAD_CHUNK, n_leaves)
-        pts = np.take(points, index[s:e], axis=0)  # (k, m, d) float64
-        np.minimum.reduce(pts, axis=1, out=pmin[s:e])
-        np.maximum.reduce(pts, axis=1, out=pmax[s:e])
+        pts = buffer[:e - s]  # (k, m, d) float64
+        np.take(points, index[s:e], axis=0, out=pts, mode="clip")  # unbuffered
+        inside = inside and bool((pts >= lo[s:e]).all()) and bool((pts <= hi[s:e]).all())
         np.subtract(pts, mu, out=pts)
         block[s:e, :, :d] = pts  # one rounding of p - mu to float32
-    check_leaf_boxes(pmin, pmax, arrays["node_lo"][first:], arrays["node_hi"][first:], file)
+    if not inside:  # say which leaf and why
+        pts = np.take(points, index, axis=0)
+        check_leaf_boxes(pts.min(axis=1), pts.max(axis=1), lo[:, 0], hi[:, 0], file)
+        raise IndexCorruptError("a point lies outside its leaf's box", file=file,
+                                hdf5_path="/index/node_lo")  # not reached: the check says
     a = block[..., :d]
     sq = np.einsum("lmd,lmd->lm", a, a)  # (L, m) ||a||^2, error <= gamma_d ||a||^2
     np.multiply(sq, -0.5, out=block[..., d])
