@@ -599,6 +599,7 @@ def _walk_tick(artefact: str | Path, seconds: float, kernels: str) -> dict[str, 
     from dataclasses import replace
 
     from hexrun import Stabiliser, load, load_runtime_config
+    from hexrun.cycle import cycle_sample_dt
 
     cache = load(artefact)
     config = replace(load_runtime_config(DEFAULT_CONFIG), kernels=kernels)
@@ -606,6 +607,7 @@ def _walk_tick(artefact: str | Path, seconds: float, kernels: str) -> dict[str, 
              "fixed": Stabiliser(cache, replace(config, motion_relative=False))}
     rng = np.random.default_rng(0)
     n = len(cache.cycle_q)
+    dt = cycle_sample_dt(cache.cycle_time, cache.cycle_period) or 1.0 / n  # the gait's pace
     joints_us: dict[str, list[float]] = {k: [] for k in stabs}
     imu_us: dict[str, list[float]] = {k: [] for k in stabs}
     kinds: dict[str, int] = {}
@@ -621,7 +623,7 @@ def _walk_tick(artefact: str | Path, seconds: float, kernels: str) -> dict[str, 
                 t0 = time.perf_counter()
                 stab.on_imu(t_imu, level)
                 imu_us[name].append((time.perf_counter() - t0) * 1e6)
-        q = cache.cycle_q[int((t % 1.0) * n) % n] + rng.normal(0.0, 0.002, cache.nq)
+        q = cache.cycle_q[round(t / dt) % n] + rng.normal(0.0, 0.002, cache.nq)
         for name, stab in turn:
             t0 = time.perf_counter()
             d = stab.on_joints(t, q)
@@ -686,6 +688,13 @@ def run_sections(artefact: str | Path, out: Path, only: list[str] | None = None,
         if i:
             print()
         SECTIONS[name][1](sections[name])
+    if only:  # some sections: the others in --out's runtime.json are kept, each section
+        # carrying the machine it ran on
+        for name in names:
+            sections[name] = {**sections[name], "machine": machine()}
+        path = write_json(out, "runtime.json", sections, merge=True)
+        print(f"\nwrote {path}")
+        return sections
     payload = {"machine": machine(), "artefact": str(artefact), **sections,
                "seconds": time.perf_counter() - t0}
     path = write_json(out, "runtime.json", payload)
@@ -723,7 +732,8 @@ def main(artefact: ArtefactArg = ARTEFACT,
              "the same rounds (before / after).")] = None,
          only: Annotated[list[str] | None, typer.Option(
              metavar="SECTION",
-             help=f"A section to run (repeatable; default all): {', '.join(SECTIONS)}.")]
+             help=f"A section to run (repeatable; default all): {', '.join(SECTIONS)}; "
+             "the other sections of the runtime.json in --out are kept.")]
          = None,
          slips: Annotated[int | None, typer.Option(
              help="Synthetic slips of recover_call and recovery (default 200 and 240).")]

@@ -116,6 +116,7 @@ class CycleTracker:
         self._t_off = -math.inf  # the latest sample that disagreed with the schedule
         self._low_run = np.zeros(model.n_legs, dtype=np.int64)  # samples low in a row
         self._settled = np.zeros(model.n_legs, dtype=bool)
+        self._high = np.zeros(model.n_legs, dtype=bool)
         self._heights_run = 0  # samples with the heights known since the reset
         self._counts: collections.deque[tuple[float, int]] = collections.deque()
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
@@ -173,23 +174,27 @@ class CycleTracker:
             self._low_run += 1
             self._low_run *= low
             self._heights_run += 1
-            fewest = self._fewest_low(t, int(low.sum()))
+            self._count_low(t, int(np.count_nonzero(low)))
             if not judging or self._off_cycle(t, down):  # another gait, or no phase
-                down = self._settled_feet(fewest)
+                down = self._settled_feet(self._fewest_low())
                 judging = True
                 armed = self._heights_run >= self.arm_samples
         step = self.pairs.update(t, tips, down, self.schedule.cycle_tips[idx], judging)
         return TrackVerdict(armed and bool(step.legs), step.legs, idx, step.travel,
                             step.speed, armed)
 
-    def _fewest_low(self, t: float, count: int) -> int:
-        """The fewest feet low among the supporting ones over the last cycle period, with
-        ``count`` low at ``t`` [s] (at least three): how many feet the gait keeps down."""
+    def _count_low(self, t: float, count: int) -> None:
+        """Remember that ``count`` feet were low among the supporting ones at ``t`` [s], for
+        the last cycle period."""
         counts = self._counts
         counts.append((t, count))
-        while counts and t - counts[0][0] > self.off_cycle_hold:
+        while t - counts[0][0] > self.off_cycle_hold:
             counts.popleft()
-        return max(min(c for _, c in counts), min(3, len(self._low_run)))
+
+    def _fewest_low(self) -> int:
+        """The fewest feet low among the supporting ones over the last cycle period (at
+        least three): how many feet the gait keeps down."""
+        return max(min(c for _, c in self._counts), min(3, len(self._low_run)))
 
     def _settled_feet(self, fewest: int) -> np.ndarray:
         """(L,) the feet judged by their heights: low for :data:`SETTLE_SAMPLES` in a row,
@@ -208,7 +213,9 @@ class CycleTracker:
         """The measured heights deny the cycle's contacts: a foot the schedule has supporting
         stands more than :attr:`swing_tol` above the others (it swings), at ``t`` [s] or
         within :attr:`off_cycle_hold` before it."""
-        if (down & (self.contacts.height > self.swing_tol)).any():  # type: ignore[union-attr]
+        high = np.greater(self.contacts.height, self.swing_tol,  # type: ignore[union-attr]
+                          out=self._high)
+        if np.logical_and(high, down, out=high).any():
             self._t_off = t
         return t - self._t_off < self.off_cycle_hold
 
