@@ -27,7 +27,9 @@ def test_the_whole_recover_call_is_measured_on_recoveries(runtime_artefact: Path
                                                           tmp_path: Path) -> None:
     result = _bench("runtime.py", runtime_artefact, "--only", "recover_call", "--slips", "3",
                     out=tmp_path)
-    assert set(result) == {"machine", "artefact", "recover_call", "seconds"}
+    # --only: the section alone (merged into --out's runtime.json), with its machine
+    assert set(result) == {"recover_call"} and "load_average_1_5_15_min" in \
+        result["recover_call"]["machine"]
     for name, r in result["recover_call"]["calls"].items():
         assert r["decisions"] == {"recover": 4}, name  # the tutorial's slip and three more
         assert 0 < r["median_ms"] <= r["p99_ms"] <= r["max_ms"]
