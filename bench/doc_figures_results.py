@@ -179,7 +179,38 @@ def _random_combo(s: Sources) -> str:
             f"{c['pid']['rms_tilt_deg_p50']:.2f}°) ({'yes' if on_sigma and on_rms else 'no'})")
 
 
+COURSE = "experiment/course"
+
+
+def _course_table(s: Sources) -> str:
+    """The course protocol per condition: its slips (on their own plate, detected in their
+    window, median travel at detection), sigma and its false detections (plain walk and slip
+    runs, terminal ones, how far the plain walk got)."""
+    c = s[COURSE]
+    head = ("| condition | slips on their plate / detected | detection travel (median) | "
+            "sigma roll / pitch | false detections (plain walk + slip runs) | terminal | "
+            "plain walk reached |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n")
+    lines = []
+    for name in c["conditions_run"]:
+        a, f = c["slips"][name]["all"], c["false_detections"][name]
+        travel = a.get("detect_travel_mm")
+        reached = c["course_reached_s"].get(name)
+        lines.append(
+            f"| {name} | {a['on_own_plate']} / {a['detected']} of {a['runs']} | "
+            f"{'-' if travel is None else f'{travel:.0f} mm'} | "
+            f"{a['sigma_roll_deg']:.2f}° / {a['sigma_pitch_deg']:.2f}° | {f['plain']} + "
+            f"{f['slip_runs']} | {f.get('gave_up', 0)} | "
+            f"{'-' if reached is None else minutes(reached)} of "
+            f"{minutes(c['plain_walk_s'].get(name, 0.0)) if name in c['plain_walk_s'] else '-'}"
+            " |")
+    return "\n" + head + "\n".join(lines) + "\n\n"
+
+
 FIGURES: dict[str, Callable[[Sources], str]] = {
+    "results.course_table": _course_table,
+    "results.course_wave": lambda s: str(s[COURSE]["false_detections"]["both"]["by_gait"]
+                                         .get("wave", 0)),
+    "results.course_both_false": lambda s: str(s[COURSE]["false_detections"]["both"]["total"]),
     # section 1: the plate's full protocol
     "results.plate_design": lambda s: (
         f"{len(s[MAIN]['legs'])} legs {TIMES} {s[MAIN]['trials']} trials {TIMES} "
