@@ -30,6 +30,7 @@ SCENARIOS = ("plate", "ice", "hole", "push", "slope")
 LIBRARY_CONDITIONS = ("none", "pid", "both", "both+pid")
 STABILISED = ("orientation", "tips", "both", "both+pid")
 MAIN, PANDA, RANDOM = "experiment", "experiment/pandaboard", "experiment/randomised"
+SCALES = "experiment/scales"  # the plate protocol at the compute scales between 1 and 25
 SLOPE_WALKS = "experiment/slope-walks"
 TIMES = "\N{MULTIPLICATION SIGN}"
 
@@ -171,7 +172,8 @@ def _random_by_scenario(s: Sources) -> str:
 def _compute_scale_rows(s: Sources) -> str:
     lines = ["| compute scale | sigma roll / pitch | rms tilt | t_rec | executed paths per "
              "recovery |", "| --- | ---: | ---: | ---: | ---: |"]
-    for src in (MAIN, PANDA):
+    scales = [k for k in s if k.startswith(SCALES + "/") and isinstance(s[k], dict)]
+    for src in sorted((MAIN, *scales, PANDA), key=lambda k: s[k]["timing"]["compute"]["scale"]):
         c = cond(s, src, "both")
         lines.append(f"| {s[src]['timing']['compute']['scale']:.0f} | {sigma(s, src, 'both')} | "
                      f"{fmt(c['rms_tilt_deg'])} | {fmt(c['t_rec_s'], ' s')} | "

@@ -17,7 +17,7 @@ import numpy as np
 
 from hexrun.errors import ConfigError
 from hexsim.control.controller import CONDITIONS, STABILISER_CONDITIONS
-from hexsim.experiment.run.protocol import MapRuns, Outcome, run_trials
+from hexsim.experiment.run.protocol import MapRuns, Outcome, check_conditions, run_trials
 from hexsim.experiment.run.runner import Setup, run_episode
 from hexsim.experiment.scenario.course import CoursePlan, build_course, planar_fit
 from hexsim.experiment.scenario.course_draws import COURSE_EVENTS, SLIP_CLASSES, course_trials
@@ -55,10 +55,7 @@ class CourseProtocol:
     seed: int = 1
 
     def __post_init__(self) -> None:
-        bad = [c for c in self.conditions if c not in CONDITIONS]
-        if bad or not self.conditions:
-            raise ConfigError("experiment.conditions", list(self.conditions),
-                              f"a non-empty list of {', '.join(CONDITIONS)}")
+        check_conditions(self.conditions)
         if not self.classes or any(c not in SLIP_CLASSES for c in self.classes):
             raise ConfigError("experiment.course_slips", list(self.classes),
                               f"a non-empty list of {', '.join(SLIP_CLASSES)}")

@@ -43,6 +43,14 @@ FRAME_CONDITIONS = ("none", "both")
 """The conditions whose trial-0 run of the protocol's first leg records frames for rendering."""
 
 
+def check_conditions(conditions: tuple[str, ...]) -> None:
+    """A protocol's conditions: a non-empty list of :data:`CONDITIONS` (ConfigError)."""
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad or not conditions:
+        raise ConfigError("experiment.conditions", list(conditions),
+                          f"a non-empty list of {', '.join(CONDITIONS)}")
+
+
 @dataclass(frozen=True)
 class Protocol:
     """Which runs make up an experiment.
@@ -70,10 +78,7 @@ class Protocol:
     seed: int = 1
 
     def __post_init__(self) -> None:
-        bad = [c for c in self.conditions if c not in CONDITIONS]
-        if bad or not self.conditions:
-            raise ConfigError("experiment.conditions", list(self.conditions),
-                              f"a non-empty list of {', '.join(CONDITIONS)}")
+        check_conditions(self.conditions)
         if not (isinstance(self.trials, int) and self.trials >= 1):
             raise ConfigError("experiment.trials", self.trials, "an integer >= 1")
         if not (isinstance(self.jobs, int) and self.jobs >= 1):
