@@ -28,6 +28,7 @@ from hexrun.decision import Mode as Mode
 from hexrun.detect.constraints import ConstraintsDetector
 from hexrun.detect.detector import Detection, Detector, Sample, combine
 from hexrun.detect.ground import GroundPlane
+from hexrun.detect.limits import LearnRule
 from hexrun.detect.motion import motion_of_cycle
 from hexrun.detect.tracker import CycleTracker
 from hexrun.detect.tracking import TrackingDetector
@@ -113,7 +114,10 @@ class Stabiliser:
             speed_limit=cfg.track_speed, rate_samples=cfg.track_rate_samples,
             arm_samples=cfg.track_arm_samples, contact_tol=self.cmap.support.contact_tol,
             sample_dt=cycle_sample_dt(cache.cycle_time, cache.cycle_period),
-            kernels=cfg.kernels)
+            kernels=cfg.kernels, learn=LearnRule(
+                cfg.track_learn_cycles, cfg.track_learn_quantile, cfg.track_learn_margin)
+            if cfg.track_limits == "learnt" else None)
+        self._learning = self._tracker.learning
         self.ground = GroundPlane(enabled=cfg.estimate_ground,
                                   time_constant=cfg.ground_time_constant,
                                   rate_limit=cfg.ground_rate_limit, max_tilt=cfg.ground_tilt_max)
@@ -219,6 +223,12 @@ class Stabiliser:
         if self._tracking is not None:
             verdict = self._tracking.observe(t, q, s.tips)  # type: ignore[arg-type]
             s.phase_index = verdict.phase_index
+            if self._learning and not self._tracker.learning:  # the limits are learnt
+                self._learning = False
+                lim, learner = self._tracker.limits, self._tracker.learner
+                self.log.emit(t, "limits_learnt", travel_mm=lim.travel * 1e3,
+                              speed_mm_s=lim.speed * 1e3,
+                              walked_s=learner.learnt_s if learner else 0.0)
             if verdict.armed:  # back on the cycle: the last recovery is over
                 self._recovery.recent_slip = ()
 

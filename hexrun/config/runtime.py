@@ -39,6 +39,7 @@ MODES = ("tips", "orientation", "both")
 CANDIDATE_ORDERS = ("paper", "central")
 MISMATCH_POLICIES = ("refuse", "use_artefact")
 RESUME_PHASES = ("nearest", "step_out")
+TRACK_LIMITS = ("fixed", "learnt")
 
 # the [runtime] readers have always converted by dividing by the key's units per SI unit
 _MM = divided("mm", "m", 1000.0)
@@ -56,6 +57,13 @@ TRACK_SPEED_PER_REACH = 1.08
 """``track_speed_mm_s`` unset: the foot reach / this many seconds (0.926 reach/s)."""
 PATH_TIP_STEP_PER_REACH = 90.0
 """``path_tip_step_mm`` unset: the foot reach / this (0.011 reach)."""
+LEARN_FLOOR = 0.5
+"""``track_limits = "learnt"``: a learnt limit is at least this fraction of the fixed one (a
+robot standing still while it learns, or an encoder reading the same step for a second, sets
+no limit near 0)."""
+LEARN_CEILING = 2.0
+"""... and at most this multiple of it (a slip while learning, or a walk far noisier than the
+robot's limits were scaled for, cannot blind the tracker)."""
 JOINT_SPEED_PER_VELOCITY_LIMIT = 5.1
 """``joint_speed_rad_s`` unset: the slowest joint's URDF velocity limit / this (about a
 fifth of the servos' no-load speed, the headroom to follow a path under load)."""
@@ -119,6 +127,21 @@ class RuntimeConfig:
     track_arm_samples: int = param(
         "track_arm_samples", "joint samples with the gait's phase found before the tracker "
         "is armed", lo=1, hi=100_000, default=5, **_COUNT)
+    track_limits: str = param(
+        "track_limits", "the tracker's limits: `fixed` (`track_travel_mm`, "
+        "`track_speed_mm_s`) or `learnt` from the robot's own first walking, within "
+        f"[{LEARN_FLOOR:g}, {LEARN_CEILING:g}] x the fixed ones "
+        "([runtime.md](runtime.md#learnt-limits))", kind=STRING, choices=TRACK_LIMITS,
+        default="fixed")
+    track_learn_cycles: float = param(
+        "track_learn_cycles", "with `learnt`: gait cycles of armed walking, without a slip, "
+        "the limits are learnt from (the tracker reports no slip meanwhile)",
+        si_unit("cycles"), lo=0, lo_open=True, hi=100_000, default=40.0)
+    track_learn_quantile: float = param(
+        "track_learn_quantile", "... the quantile of the judged samples' largest pair change "
+        "(and rate) taken", lo=0, lo_open=True, hi=1, default=0.999)
+    track_learn_margin: float = param(
+        "track_learn_margin", "... times this margin", lo=1, hi=100, default=1.5)
     motion_relative: bool = param(
         "motion_relative", "judge the feet against the motion the supporting feet imply: "
         "M_constr's cuboids widened, while walking, by the sweep the estimated body twist "

@@ -68,6 +68,16 @@ class PairMonitor:
             self.update(0.0, np.zeros((n_legs, 3)), self._down, np.zeros((n_legs, 3)), False)
         self.reset()  # (after the compiling call: no foot was down, nothing else is kept)
 
+    def set_limits(self, travel_limit: float, speed_limit: float) -> None:
+        """Judge from the next sample on with these limits [m], [m/s] (``math.inf``: none
+        is over); both paths compare with them alike (:meth:`_step_of`)."""
+        self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
+
+    def judging(self) -> bool:
+        """The latest sample judged some pair (both feet down, referenced at a touchdown)."""
+        judged = np.logical_and(self._both, self._judged)
+        return int(judged.sum()) > int(np.trace(judged))  # a foot with itself is no pair
+
     def reset(self) -> None:
         """Forget the distances (the robot left its cycle)."""
         self._count = 0

@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hexrun.detect.contacts import HeightContacts
+from hexrun.detect.limits import LearnRule, LimitLearner, Limits
 from hexrun.detect.pairs import PairMonitor
 from hexrun.detect.phase import PhaseEstimator, PhaseState
 from hexrun.detect.schedule import ContactSchedule
@@ -45,6 +46,7 @@ class TrackVerdict(NamedTuple):
             supporting foot since both were down [m] (0: not supporting, or alone).
         speed: (L,) the largest rate of such a change, over the last samples [m/s].
         armed: the tracker had seen the robot on its cycle (see :class:`CycleTracker`).
+        learning: the tracker is still learning its limits (it reports no slip).
     """
 
     slipping: bool
@@ -53,6 +55,7 @@ class TrackVerdict(NamedTuple):
     travel: np.ndarray
     speed: np.ndarray
     armed: bool
+    learning: bool = False
 
 
 class CycleTracker:
@@ -86,6 +89,11 @@ class CycleTracker:
             feet are those the heights say (:data:`SETTLE_SAMPLES`, without the surplus
             over the fewest the gait keeps down), and the tracker is armed after
             ``arm_samples`` samples of them.
+        learn: learn the limits from the robot's own walking by this rule
+            (:mod:`hexrun.detect.limits`: ``travel_limit`` and ``speed_limit`` are then the
+            fixed limits it is bounded by), or None: the fixed limits. While it learns, for
+            ``learn.cycles`` periods of the cycle of judged samples, the tracker reports no
+            slip (``learning`` in each verdict); a cycle without a pace cannot learn.
 
     Attributes:
         schedule: the cycle's contact schedule. phase: the phase estimate.
@@ -94,7 +102,8 @@ class CycleTracker:
     def __init__(self, model: HexapodModel, cycle_q: np.ndarray, *, travel_limit: float,
                  speed_limit: float, rate_samples: int, arm_samples: int,
                  contact_tol: float, sample_dt: float | None = None,
-                 kernels: str = "numpy", contacts: HeightContacts | None = None) -> None:
+                 kernels: str = "numpy", contacts: HeightContacts | None = None,
+                 learn: LearnRule | None = None) -> None:
         if not (travel_limit > 0 and speed_limit > 0 and rate_samples >= 2
                 and arm_samples >= 1):
             raise ConfigError("runtime.track_*", (travel_limit, speed_limit, rate_samples,
@@ -121,6 +130,26 @@ class CycleTracker:
         self.travel_limit, self.speed_limit = float(travel_limit), float(speed_limit)
         self.rate_samples, self.arm_samples = int(rate_samples), int(arm_samples)
         self.sample_dt = self.phase.sample_dt
+        self.learner: LimitLearner | None = None
+        if learn is not None:
+            if not period > 0:
+                raise ConfigError("runtime.track_limits", "learnt",
+                                  "a cycle with a pace (the artefact stores none)")
+            self.learner = LimitLearner(learn, Limits(self.travel_limit, self.speed_limit),
+                                        learn.cycles * period)
+            self.pairs.set_limits(math.inf, math.inf)  # none over while learning
+
+    @property
+    def learning(self) -> bool:
+        """The limits are still being learnt (no slip reported)."""
+        return self.learner is not None and self.learner.limits is None
+
+    @property
+    def limits(self) -> Limits:
+        """The limits the pair monitor judges with now (the fixed ones while learning)."""
+        if self.learning:
+            return Limits(self.travel_limit, self.speed_limit)
+        return Limits(self.pairs.travel_limit, self.pairs.speed_limit)
 
     @property
     def in_contact(self) -> np.ndarray:
@@ -148,6 +177,8 @@ class CycleTracker:
         ``t_start`` [s] (the gait engine may first blend back to it)."""
         self.phase.reset(start, t_start)
         self.pairs.reset()
+        if self.learner is not None:  # what was learnt is kept; the pause adds no time
+            self.learner.pause()
         self._low_run[:] = 0
         self._heights_run = 0
         self._counts.clear()
@@ -179,8 +210,21 @@ class CycleTracker:
                 judging = True
                 armed = self._heights_run >= self.arm_samples
         step = self.pairs.update(t, tips, down, self.schedule.cycle_tips[idx], judging)
+        if self.learning:
+            self._learn(t, armed, step.travel, step.speed)
+            return TrackVerdict(False, (), idx, step.travel, step.speed, armed, True)
         return TrackVerdict(armed and bool(step.legs), step.legs, idx, step.travel,
                             step.speed, armed)
+
+    def _learn(self, t: float, armed: bool, travel: np.ndarray, speed: np.ndarray) -> None:
+        """One sample into the learner (judged: armed, with a pair judged); at its end the
+        pair monitor takes the learnt limits."""
+        learner = self.learner
+        assert learner is not None
+        if not (armed and self.pairs.judging()):
+            learner.pause()
+        elif learner.add(t, float(travel.max()), float(speed.max())):
+            self.pairs.set_limits(*learner.limits)  # type: ignore[misc]
 
     def _fewest_low(self, t: float, count: int) -> int:
         """The fewest feet low among the supporting ones over the last cycle period, with
