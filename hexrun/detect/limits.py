@@ -53,16 +53,19 @@ class LimitLearner:
     adds nothing), then sets :attr:`limits` from them by ``rule`` around ``fixed``.
 
     Attributes:
-        limits: the learnt limits, None while learning. samples: judged samples so far.
+        limits: the learnt limits, None while learning. quantiles: the samples' quantiles
+            they were set from (before the margin and the bounds), None while learning.
+        samples: judged samples so far. learnt_s: judged walking so far [s].
     """
 
     def __init__(self, rule: LearnRule, fixed: Limits, seconds: float) -> None:
         self.rule, self.fixed, self.seconds = rule, fixed, float(seconds)
         self.limits: Limits | None = None
+        self.quantiles: Limits | None = None
         self._travel: list[float] = []
         self._speed: list[float] = []
         self._t_prev: float | None = None
-        self.learnt_s = 0.0  # [s] of judged walking so far
+        self.learnt_s = 0.0
 
     @property
     def samples(self) -> int:
@@ -82,12 +85,10 @@ class LimitLearner:
         self._speed.append(speed)
         if self.learnt_s < self.seconds:
             return False
-        self.limits = Limits(self._limit(self._travel, self.fixed.travel),
-                             self._limit(self._speed, self.fixed.speed))
+        self.quantiles = Limits(*(float(np.quantile(np.asarray(v), self.rule.quantile))
+                                  for v in (self._travel, self._speed)))
+        self.limits = Limits(*(min(max(q * self.rule.margin, LEARN_FLOOR * f),
+                                   LEARN_CEILING * f)
+                               for q, f in zip(self.quantiles, self.fixed, strict=True)))
         self._travel, self._speed = [], []
         return True
-
-    def _limit(self, values: list[float], fixed: float) -> float:
-        """quantile x margin, within [floor, ceiling] x ``fixed``."""
-        q = float(np.quantile(np.asarray(values), self.rule.quantile))
-        return min(max(q * self.rule.margin, LEARN_FLOOR * fixed), LEARN_CEILING * fixed)
