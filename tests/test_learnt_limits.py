@@ -3,8 +3,8 @@ hexrun.detect.limits): the limits are the rule's quantile x margin of the judged
 they grow with the sensors' noise, the learnt tracker judges afterwards exactly as a fixed
 one with those limits, the fixed mode judges by its limits alone, a slip after the learning
 is flagged (by 30 mm at the modelled noise; at three times it, before its 60 mm are slid)
-with no false detection before it, both kernel paths decide alike, the Stabiliser learns when configured, and bad
-values are one ConfigError line."""
+with no false detection before it, both kernel paths decide alike, the Stabiliser learns
+when configured, and bad values are one ConfigError line."""
 
 from __future__ import annotations
 
