@@ -284,6 +284,19 @@ def _false_alarms(d: dict[str, Any]) -> Figure:
                   t["episodes"] + t["faults"] == 0)
 
 
+def _learnt_limits(d: dict[str, Any]) -> Figure:
+    parts, met = [], True
+    for noise, row in d["summary"].items():
+        f, le = row["fixed"], row["learnt"]
+        by = "slips_sliding_30_mm_detected_by_30_mm"
+        parts.append(f"{noise}: false detections {f['false_detections']} fixed, "
+                     f"{le['false_detections']} learnt; slips flagged by 30 mm {f[by]} / "
+                     f"{le[by]} of {le['slips_sliding_30_mm']}")
+        met = met and le["false_detections"] == 0 and le[by] == le["slips_sliding_30_mm"]
+    return Figure("; ".join(parts) + f" (learnt median at x3 "
+                  f"{d['summary']['x3']['learnt']['slid_at_detection_median_mm']:.0f} mm)", met)
+
+
 def _ros2_loop(d: dict[str, Any]) -> Figure:
     lat = d["latency"]
     return Figure(f"{len(d['trials'])} plate trials over DDS equal to in process: "
@@ -358,6 +371,12 @@ ROWS = (
     Row("slips off the cycle (a stance foot sliding 60 mm at 0.25 m/s; straight, turning, "
         "sideways; every gait)", "false_alarms.py", "false_alarms.json",
         "all detected, median ≤ 20 mm (issue 20)", _slips_off_cycle),
+    Row("the tracker's limits learnt from the first minute against the fixed ones, at x1, x2 "
+        "and x3 the modelled encoder noise (kinematic walks: tripod straight and turning, "
+        "ripple, wave, the course; slips of every leg after the learning)",
+        "learnt_limits.py", "learnt_limits.json",
+        "learnt: 0 false detections, every slip of >= 30 mm flagged by 30 mm (issue 21)",
+        _learnt_limits),
     Row("the closed loop over ROS 2: the node in its own process over Fast DDS against the "
         "in-process stabiliser, same slips; the latency from a joint or IMU message to its "
         "status", "ros2_loop.py", "ros2_loop.json", "same detections and paths (issue 23)",
