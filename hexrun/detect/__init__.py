@@ -2,7 +2,9 @@
 the M_constr test (:mod:`hexrun.detect.constraints`) and the supporting-feet tracker
 (:mod:`hexrun.detect.tracking`: phase, contact schedule and pair monitor in
 :mod:`hexrun.detect.phase`, :mod:`hexrun.detect.schedule`, :mod:`hexrun.detect.pairs`), and
-the ground plane that L is measured against (:mod:`hexrun.detect.ground`)."""
+the ground plane that L is measured against (:mod:`hexrun.detect.ground`), and the robot's own
+motion the detectors judge against (:mod:`hexrun.detect.contacts`: the supporting feet by
+their heights; :mod:`hexrun.detect.motion`: the body twist and each cuboid's allowance)."""
 
 from hexrun.detect.constraints import ConstraintsDetector as ConstraintsDetector
 from hexrun.detect.detector import Detection as Detection
