@@ -402,6 +402,14 @@ class Stabiliser:
         return self._mode
 
     @property
+    def cuboid_widening(self) -> np.ndarray | None:
+        """(L, 2) how much wider along x and y of L each leg's M_constr cuboid is while
+        walking, the allowance of the robot's own motion [m] (a copy; None: the paper's
+        cuboids, ``motion_relative`` off or no motion known yet)."""
+        m = self._motion
+        return m.widening().copy() if m is not None and m.known else None
+
+    @property
     def recovering(self) -> bool:
         """True from a detection until the gait resumes (or the stabiliser gave up)."""
         return self._mode is not Mode.WALKING

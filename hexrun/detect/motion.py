@@ -227,8 +227,10 @@ class MotionEstimate:
         while True:
             a, w, miss = _rigid_fit(p0, p1)
             worst = max(range(len(miss)), key=miss.__getitem__)
-            if len(miss) <= 3 or miss[worst] <= self._outlier:
+            if miss[worst] <= self._outlier:
                 break
+            if len(miss) <= 3:  # no rigid motion explains three of them: no twist
+                return None
             del p0[worst], p1[worst]
         dt = t - t0
         return a[0] / dt, a[1] / dt, w / dt

@@ -148,8 +148,10 @@ def motion_step(t: float, tips: np.ndarray, roll: float, pitch: float, on_tol: f
             miss = math.hypot(dx[q] - ax + w * py[q], dy[q] - ay - w * px[q])
             if miss > worst_miss:
                 worst, worst_miss = q, miss
-        if m <= 3 or worst_miss <= outlier:
+        if worst_miss <= outlier:
             break
+        if m <= 3:  # no rigid motion explains three of them: no twist
+            return
         for q in range(worst, m - 1):
             feet[q] = feet[q + 1]
         m -= 1

@@ -318,16 +318,20 @@ class Checker:
     def inside(self, q: np.ndarray, roll: float, pitch: float) -> bool | None:
         """q (nq,) with the IMU's roll and pitch [rad] inside M_constr in the stabiliser's
         mode, on level ground: the tips rotated by a rotation built here, each coordinate
-        against its outer cuboid, the angles against Theta (not the detector's code). None
-        within 1e-9 of a boundary."""
+        against its outer cuboid (widened by the stabiliser's motion allowance), the angles
+        against Theta (not the detector's code). None within 1e-9 of a boundary."""
         c = self.stab.cmap.constraints
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
         rot_x = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
         rot_y = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
         tips = self.stab.cache.model.tips_in_body(q[None])[0] @ (rot_y @ rot_x).T
+        half = np.tile(c.outer_half, (len(tips), 1))
+        widening = self.stab.cuboid_widening  # the motion's allowance, while walking
+        if widening is not None:
+            half[:, :2] += widening
         use = []
         if c.mode != "orientation":
-            use.append(float(np.max(np.abs(tips - c.centres_in_local) / c.outer_half)))
+            use.append(float(np.max(np.abs(tips - c.centres_in_local) / half)))
         if c.mode != "tips":
             use += [abs(roll) / c.roll_limit, abs(pitch) / c.pitch_limit]
         worst = max(use)
