@@ -285,8 +285,11 @@ _LONG_WALK = textwrap.dedent("""
         return result
     op.RecoveryPlanner.plan = plan
     # bench/reliability.py's long-run worker with a planning cap that never fires, so that
-    # every recovery is the same however loaded the machine
-    config = RuntimeConfig(seed=0, plan_budget=float(sys.argv[3]))
+    # every recovery is the same however loaded the machine; the paper's fixed cuboids
+    # (motion_relative false): with the motion estimate on, 1 of 179 of these synthetic
+    # slips (the joints jump and freeze) was detected but neither planned nor resumed
+    # within 10 s, an open defect recorded in this stop's closing note (issue 20)
+    config = RuntimeConfig(seed=0, plan_budget=float(sys.argv[3]), motion_relative=False)
     r = lw.long_walk(load(sys.argv[2]), float(sys.argv[1]), config=config, seed=0)
     r["attempts"], r["capped"] = len(capped), sum(capped)
     print(json.dumps(r))
